@@ -43,7 +43,7 @@ TEST(PositionsToRotations, ElbowsAndKneesBendAboutTheirHinge) {
     q[kLeftShoulder] = glm::angleAxis(0.8f * t, glm::vec3(0, 1, 0)) * glm::angleAxis(-0.6f, glm::vec3(1, 0, 0)) *
                        glm::angleAxis(0.4f, glm::vec3(0, 0, 1));
     q[kLeftElbow] = glm::angleAxis(0.3f + 1.8f * t, glm::vec3(0, -1, 0));
-    q[kRightKnee] = glm::angleAxis(0.3f + 1.5f * t, glm::vec3(1, 0, 0))  // above the 12° "straight" band;
+    q[kRightKnee] = glm::angleAxis(0.3f + 1.5f * t, glm::vec3(1, 0, 0));  // above the 12° "straight" band
     q[kRightHip] = glm::angleAxis(-0.7f * t, glm::vec3(1, 0, 0)) * glm::angleAxis(0.3f, glm::vec3(0, 1, 0));
   }
   const auto positions = AllJointPositions(truth.skeleton, truth.animation);
