@@ -1,0 +1,107 @@
+#include "converter/convert_command.h"
+
+#include <cmath>
+#include <filesystem>
+
+#include <fmt/format.h>
+
+#include "exporters/registry.h"
+
+namespace vid2rig {
+namespace fs = std::filesystem;
+
+namespace {
+
+// Every output with the exporter that will write it, resolved before any work is done.
+struct PlannedOutput {
+  fs::path path;
+  const ExporterEntry* exporter;
+};
+
+Expected<std::vector<PlannedOutput>> PlanOutputs(const ConvertOptions& options) {
+  std::vector<PlannedOutput> plan;
+  for (const std::string& output : options.outputs) {
+    const fs::path path(output);
+    const ExporterEntry* exporter = FindExporterByExtension(path.extension().string());
+    if (!exporter) {
+      return MakeError(ErrorKind::kUsage, fmt::format("{}: unknown output format '{}' (use .bvh, .glb, .gltf, .fbx or .json)",
+                                                      output, path.extension().string()));
+    }
+    plan.push_back({path, exporter});
+  }
+  if (!options.joints_path.empty()) plan.push_back({fs::path(options.joints_path), FindExporter("joints")});
+  for (size_t i = 0; i < plan.size(); ++i) {
+    for (size_t k = 0; k < i; ++k) {
+      if (fs::absolute(plan[i].path).lexically_normal() == fs::absolute(plan[k].path).lexically_normal()) {
+        return MakeError(ErrorKind::kUsage, fmt::format("{} is given as an output twice", plan[i].path.string()));
+      }
+    }
+    std::error_code ec;
+    if (fs::absolute(plan[i].path, ec).lexically_normal() == fs::absolute(options.input, ec).lexically_normal()) {
+      return MakeError(ErrorKind::kUsage, fmt::format("{} is both input and output", plan[i].path.string()));
+    }
+    const fs::path directory = plan[i].path.has_parent_path() ? plan[i].path.parent_path() : fs::path(".");
+    if (!fs::is_directory(directory, ec)) {
+      return MakeError(ErrorKind::kOutput, fmt::format("cannot write {}: folder {} does not exist",
+                                                       plan[i].path.string(), directory.string()));
+    }
+  }
+  return plan;
+}
+
+bool IsVideoPath(const fs::path& path) {
+  const std::string e = path.extension().string();
+  for (const char* video : {".mp4", ".mov", ".avi", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg"}) {
+    if (e == video) return true;
+  }
+  return path.string().find('%') != std::string::npos || path.string().rfind("camera:", 0) == 0;
+}
+
+}  // namespace
+
+Status ConvertOptions::Check() const {
+  if (input.empty()) return MakeError(ErrorKind::kUsage, "no input file given");
+  if (outputs.empty() && joints_path.empty()) {
+    return MakeError(ErrorKind::kUsage, "no output given: add -o OUT.bvh, -o OUT.glb, ... or --joints OUT.json");
+  }
+  if (!(subject_height_m >= 0.5 && subject_height_m <= 2.6)) {
+    return MakeError(ErrorKind::kUsage, fmt::format("--subject-height {} m is not a human height (0.5-2.6 m)", subject_height_m));
+  }
+  if (fps < 0 || fps > 1000 || !std::isfinite(fps)) return MakeError(ErrorKind::kUsage, "--fps must be in 0..1000");
+  if (metres_per_unit < 0 || !std::isfinite(metres_per_unit)) return MakeError(ErrorKind::kUsage, "--input-scale must be positive");
+  if (facing != "auto" && facing != "front" && facing != "back") {
+    return MakeError(ErrorKind::kUsage, "--facing must be front, back or auto");
+  }
+  return {};
+}
+
+Status RunConvert(const ConvertOptions& options) {
+  if (auto status = options.Check(); !status) return status;
+  Expected<std::vector<PlannedOutput>> plan = PlanOutputs(options);
+  if (!plan) return std::unexpected(plan.error());
+  if (IsVideoPath(options.input)) {
+    return MakeError(ErrorKind::kInput, fmt::format("{}: video input is not supported by this build yet; "
+                                                    "convert .bvh, .glb, .gltf or joints .json files", options.input));
+  }
+  ImportOptions import_options;
+  import_options.metres_per_unit = options.metres_per_unit;
+  import_options.fix_up_axis = options.fix_up_axis;
+  Expected<Take> take = ImportFile(options.input, import_options);
+  if (!take) return std::unexpected(take.error());
+  if (options.fps > 0) take->animation.fps = options.fps;
+  if (take->subject_height_m <= 0) take->subject_height_m = options.subject_height_m;
+  if (take->animation.frame_count == 0) {
+    return MakeError(ErrorKind::kInput, fmt::format("{}: has no frames to convert", options.input));
+  }
+  ExportOptions export_options;
+  export_options.body_mesh = options.body_mesh;
+  export_options.blender_path = options.blender_path;
+  for (const PlannedOutput& output : *plan) {
+    if (auto status = ExportFile(*output.exporter, *take, export_options, output.path); !status) {
+      return std::unexpected(WithContext(status.error(), output.path.string() + ": "));
+    }
+  }
+  return {};
+}
+
+}  // namespace vid2rig

@@ -1,0 +1,30 @@
+// converter/convert_command.h — `vid2rig convert`: any supported input to every requested output.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "skeleton/status.h"
+
+namespace vid2rig {
+
+struct ConvertOptions {
+  std::string input;                 // .bvh/.gltf/.glb/.json mocap (video: see the vision issues)
+  std::vector<std::string> outputs;  // one file per -o; the format comes from each extension
+  std::string joints_path;           // --joints: also write the joints file here
+  double subject_height_m = 1.75;    // metric scale for video; recorded in the joints file
+  double fps = 0;                    // > 0 overrides the input's frame rate
+  double metres_per_unit = 0;        // BVH input: metres per file unit; 0 guesses
+  bool fix_up_axis = true;           // BVH input: turn Z-up rigs to Y up
+  bool body_mesh = true;             // glTF/FBX: include the skinned body mesh
+  std::string blender_path;          // FBX: Blender executable (default: $VID2RIG_BLENDER or PATH)
+  std::string facing = "auto";       // video: front | back | auto
+  std::string background_path;       // video: clean background plate
+
+  Status Check() const;
+};
+
+// Reads the input once and writes every output (each atomically). Errors carry their ErrorKind.
+Status RunConvert(const ConvertOptions& options);
+
+}  // namespace vid2rig

@@ -1,0 +1,79 @@
+#include "exporters/fbx.h"
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include "exporters/gltf.h"
+#include "exporters/process.h"
+#include "glb_to_fbx_script.h"  // generated from exporters/blender/glb_to_fbx.py: kGlbToFbxScript
+
+namespace vid2rig {
+namespace fs = std::filesystem;
+
+std::string FindBlender(const ExportOptions& options) {
+  if (!options.blender_path.empty()) return FindOnPath(options.blender_path);
+  if (const char* env = std::getenv("VID2RIG_BLENDER"); env && *env) return FindOnPath(env);
+  return FindOnPath("blender");
+}
+
+namespace {
+
+// A private scratch folder that removes itself.
+struct ScratchDir {
+  fs::path path;
+  ScratchDir() {
+    std::string pattern = (fs::temp_directory_path() / "vid2rig-fbx-XXXXXX").string();
+    if (mkdtemp(pattern.data())) path = pattern;
+  }
+  ~ScratchDir() {
+    std::error_code ec;
+    if (!path.empty()) fs::remove_all(path, ec);
+  }
+};
+
+Status WriteText(const fs::path& path, std::string_view text) {
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+  return out ? Status{} : MakeError(ErrorKind::kOutput, fmt::format("cannot write {}", path.string()));
+}
+
+}  // namespace
+
+Status WriteFbx(const Take& take, const ExportOptions& options, std::ostream& out) {
+  const std::string blender = FindBlender(options);
+  if (blender.empty()) {
+    return MakeError(ErrorKind::kOutput,
+                     "FBX export needs Blender, which was not found: install it with 'apt-get install blender' "
+                     "(or set VID2RIG_BLENDER to its path)");
+  }
+  ScratchDir scratch;
+  if (scratch.path.empty()) return MakeError(ErrorKind::kOutput, "FBX export: cannot create a temporary folder");
+  const fs::path glb = scratch.path / "take.glb", fbx = scratch.path / "take.fbx";
+  const fs::path script = scratch.path / "glb_to_fbx.py", log = scratch.path / "blender.log";
+  {
+    std::ofstream glb_out(glb, std::ios::binary);
+    if (auto status = WriteGlb(take, options, glb_out); !status) return status;
+    if (!glb_out) return MakeError(ErrorKind::kOutput, "FBX export: cannot write the intermediate GLB");
+  }
+  if (auto status = WriteText(script, kGlbToFbxScript); !status) return status;
+  Expected<int> exit_code = RunProcess({blender, "--background", "--factory-startup", "--python-exit-code", "1",
+                                        "--python", script.string(), "--", glb.string(), fbx.string()},
+                                       log);
+  if (!exit_code) return std::unexpected(exit_code.error());
+  std::error_code ec;
+  if (*exit_code != 0 || !fs::exists(fbx, ec) || fs::file_size(fbx, ec) == 0) {
+    return MakeError(ErrorKind::kOutput, fmt::format("FBX export: Blender failed (exit {}): {}", *exit_code,
+                                                     LastErrorLine(log)));
+  }
+  std::ifstream in(fbx, std::ios::binary);
+  out << in.rdbuf();
+  if (!out) return MakeError(ErrorKind::kOutput, "FBX export: write failed");
+  return {};
+}
+
+}  // namespace vid2rig

@@ -1,0 +1,135 @@
+#include "exporters/registry.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cctype>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <system_error>
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include "exporters/bvh.h"
+#include "exporters/fbx.h"
+#include "exporters/gltf.h"
+#include "exporters/joints_json.h"
+#include "exporters/units.h"
+
+namespace vid2rig {
+
+std::span<const ExporterEntry> Exporters() {
+  static const ExporterEntry kTable[] = {
+      {"bvh", ".bvh", "Biovision Hierarchy: T-pose rest, Y up, metres, ZXY rotations", false, &WriteBvh},
+      {"glb", ".glb", "glTF 2.0 binary: skinned body mesh, skin and one animation", false, &WriteGlb},
+      {"gltf", ".gltf", "glTF 2.0 JSON with the buffer embedded", false, &WriteGltf},
+      {"fbx", ".fbx", "FBX 7.4 binary, written by Blender's own exporter (needs Blender)", false, &WriteFbx},
+      {"joints", ".json", "vid2rig joints file: per-frame image and world joint positions", false,
+       &WriteJointsJson},
+  };
+  return kTable;
+}
+
+std::span<const ImporterEntry> Importers() {
+  static const ImporterEntry kTable[] = {
+      {"bvh", ".bvh", "Biovision Hierarchy (units and up axis guessed, see docs/formats.md)", true, &ReadBvh},
+      {"glb", ".glb", "glTF 2.0 binary: first skin and first animation", false, &ReadGltf},
+      {"gltf", ".gltf", "glTF 2.0 JSON: first skin and first animation", false, &ReadGltf},
+      {"joints", ".json", "vid2rig joints file of the 16-joint body model", false, &ReadJointsJson},
+  };
+  return kTable;
+}
+
+namespace {
+
+std::string NormalizedExtension(std::string_view extension) {
+  std::string e(extension);
+  if (e.empty() || e[0] != '.') e.insert(e.begin(), '.');
+  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return std::tolower(c); });
+  return e;
+}
+
+template <typename Entry>
+const Entry* FindBy(std::span<const Entry> table, std::string_view Entry::*field, std::string_view key) {
+  for (const Entry& entry : table) {
+    if (entry.*field == key) return &entry;
+  }
+  return nullptr;
+}
+
+}  // namespace
+
+const ExporterEntry* FindExporter(std::string_view id) { return FindBy(Exporters(), &ExporterEntry::id, id); }
+
+const ExporterEntry* FindExporterByExtension(std::string_view extension) {
+  return FindBy(Exporters(), &ExporterEntry::extension, NormalizedExtension(extension));
+}
+
+const ImporterEntry* FindImporterByExtension(std::string_view extension) {
+  return FindBy(Importers(), &ImporterEntry::extension, NormalizedExtension(extension));
+}
+
+Status ExportFile(const ExporterEntry& exporter, const Take& take, const ExportOptions& options,
+                  const std::filesystem::path& path) {
+  namespace fs = std::filesystem;
+  const fs::path directory = path.has_parent_path() ? path.parent_path() : fs::path(".");
+  std::error_code ec;
+  if (!fs::is_directory(directory, ec)) {
+    return MakeError(ErrorKind::kOutput,
+                     fmt::format("cannot write {}: folder {} does not exist", path.string(), directory.string()));
+  }
+  if (fs::is_directory(path, ec)) {
+    return MakeError(ErrorKind::kOutput, fmt::format("cannot write {}: it is a folder", path.string()));
+  }
+  // The temporary sits beside the target so the final rename stays on one file system (atomic).
+  static std::atomic<int> counter{0};
+  const fs::path temporary =
+      directory / fmt::format(".{}.{}-{}.tmp", path.filename().string(), getpid(), counter++);
+  Status status;
+  {
+    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
+    if (!out) {
+      return MakeError(ErrorKind::kOutput,
+                       fmt::format("cannot write {}: folder {} is not writable", path.string(), directory.string()));
+    }
+    status = exporter.write(take, options, out);
+    out.flush();
+    if (status && !out) {
+      status = MakeError(ErrorKind::kOutput, fmt::format("cannot write {}: disk full or I/O error", path.string()));
+    }
+  }
+  if (status) {
+    fs::rename(temporary, path, ec);
+    if (ec) status = MakeError(ErrorKind::kOutput, fmt::format("cannot write {}: {}", path.string(), ec.message()));
+  }
+  if (!status) fs::remove(temporary, ec);
+  return status;
+}
+
+Expected<Take> ImportFile(const std::filesystem::path& path, const ImportOptions& options) {
+  namespace fs = std::filesystem;
+  const ImporterEntry* importer = FindImporterByExtension(path.extension().string());
+  if (!importer) {
+    return MakeError(ErrorKind::kInput, fmt::format("{}: unknown input format '{}'", path.string(),
+                                                    path.extension().string()));
+  }
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return MakeError(ErrorKind::kInput, fmt::format("{}: no such file", path.string()));
+  if (fs::is_directory(path, ec)) return MakeError(ErrorKind::kInput, fmt::format("{}: is a folder", path.string()));
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return MakeError(ErrorKind::kInput, fmt::format("{}: cannot be opened for reading", path.string()));
+  if (fs::file_size(path, ec) == 0) return MakeError(ErrorKind::kInput, fmt::format("{}: file is empty", path.string()));
+  ImportOptions local = options;
+  if (local.base_directory.empty()) local.base_directory = path.parent_path().string();
+  Expected<Take> take = importer->read(in, local);
+  if (!take) return std::unexpected(WithContext(take.error(), path.filename().string() + ": "));
+  if (importer->file_units_unknown) {
+    if (auto status = NormalizeUnits(local, &*take); !status) {
+      return std::unexpected(WithContext(status.error(), path.filename().string() + ": "));
+    }
+  }
+  return take;
+}
+
+}  // namespace vid2rig

@@ -1,0 +1,52 @@
+// exporters/registry.h — the one explicit table of file formats (Assimp's exporter table, minus
+// self-registration): each entry is {id, extension, description, function}. Adding a format is one
+// row in registry.cc plus its writer or reader.
+#pragma once
+
+#include <filesystem>
+#include <istream>
+#include <ostream>
+#include <span>
+#include <string_view>
+
+#include "exporters/export_options.h"
+#include "skeleton/animation.h"
+
+namespace vid2rig {
+
+using WriteFn = Status (*)(const Take& take, const ExportOptions& options, std::ostream& out);
+using ReadFn = Expected<Take> (*)(std::istream& in, const ImportOptions& options);
+
+struct ExporterEntry {
+  std::string_view id;           // "bvh"
+  std::string_view extension;    // ".bvh", lower case, with the dot
+  std::string_view description;  // one line for --help
+  bool experimental;             // shown as such in --help and docs
+  WriteFn write;
+};
+
+struct ImporterEntry {
+  std::string_view id;
+  std::string_view extension;
+  std::string_view description;
+  bool file_units_unknown;  // BVH has no units nor up axis: guess them (glTF is metres, Y up by spec)
+  ReadFn read;
+};
+
+std::span<const ExporterEntry> Exporters();
+std::span<const ImporterEntry> Importers();
+
+// Lookups; nullptr when nothing matches. Extensions match case-insensitively, with or without the dot.
+const ExporterEntry* FindExporter(std::string_view id);
+const ExporterEntry* FindExporterByExtension(std::string_view extension);
+const ImporterEntry* FindImporterByExtension(std::string_view extension);
+
+// Writes through a temporary file beside `path` that is renamed over it only when the writer
+// succeeded, so a failure never leaves a partial file nor destroys an existing one.
+Status ExportFile(const ExporterEntry& exporter, const Take& take, const ExportOptions& options,
+                  const std::filesystem::path& path);
+
+// Reads a file by its extension, then brings it to the contract's metres and Y up (NormalizeUnits).
+Expected<Take> ImportFile(const std::filesystem::path& path, const ImportOptions& options);
+
+}  // namespace vid2rig

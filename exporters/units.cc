@@ -1,0 +1,57 @@
+#include "exporters/units.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <glm/gtc/constants.hpp>
+
+#include "skeleton/forward_kinematics.h"
+
+namespace vid2rig {
+namespace {
+
+// Rest-pose extent (max - min) along each axis, end sites included.
+glm::vec3 RestExtent(const Skeleton& skeleton) {
+  const std::vector<glm::vec3> joints = RestJointPositions(skeleton);
+  glm::vec3 low = joints[0], high = joints[0];
+  for (int j = 0; j < skeleton.JointCount(); ++j) {
+    low = glm::min(low, joints[j]);
+    high = glm::max(high, joints[j]);
+    if (skeleton.end_sites_m[j]) {
+      low = glm::min(low, joints[j] + *skeleton.end_sites_m[j]);
+      high = glm::max(high, joints[j] + *skeleton.end_sites_m[j]);
+    }
+  }
+  return high - low;
+}
+
+}  // namespace
+
+int GuessUpAxis(const Skeleton& skeleton) {
+  const glm::vec3 extent = RestExtent(skeleton);
+  return extent.z > extent.y ? 2 : 1;
+}
+
+UnitGuess GuessUnits(const Skeleton& skeleton, int up_axis) {
+  const double height = RestExtent(skeleton)[up_axis];
+  // An adult figure is 1.4-2.0 m tall: each band below maps that range in one unit.
+  if (height < 5) return {1.0, "metres"};
+  if (height < 45) return {0.0254 / 0.45, "CMU units (1/0.45 in)"};  // CMU ASF/cgspeed: ~30 units tall
+  if (height < 100) return {0.0254, "inches"};
+  if (height < 500) return {0.01, "centimetres"};
+  return {0.001, "millimetres"};
+}
+
+Status NormalizeUnits(const ImportOptions& options, Take* take) {
+  if (!options.Check()) return MakeError(ErrorKind::kUsage, "metres per unit must be positive");
+  const int up_axis = options.fix_up_axis ? GuessUpAxis(take->skeleton) : 1;
+  const double scale = options.metres_per_unit > 0 ? options.metres_per_unit
+                                                   : GuessUnits(take->skeleton, up_axis).metres_per_unit;
+  // Z up -> Y up: a -90° turn about X takes +Z to +Y and -Y (the usual Z-up "front") to +Z.
+  const glm::quat world_rotation = up_axis == 2 ? glm::angleAxis(-glm::half_pi<float>(), glm::vec3(1, 0, 0))
+                                                : glm::identity<glm::quat>();
+  TransformWorld(world_rotation, static_cast<float>(scale), take);
+  return {};
+}
+
+}  // namespace vid2rig
