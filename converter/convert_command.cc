@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "exporters/registry.h"
+#include "skeleton/retarget.h"
 
 namespace vid2rig {
 namespace fs = std::filesystem;
@@ -88,6 +89,10 @@ Status RunConvert(const ConvertOptions& options) {
   import_options.fix_up_axis = options.fix_up_axis;
   Expected<Take> take = ImportFile(options.input, import_options);
   if (!take) return std::unexpected(take.error());
+  if (options.to_body_model) {
+    take = RetargetToBodyModel(*take);
+    if (!take) return std::unexpected(WithContext(take.error(), options.input + ": "));
+  }
   if (options.fps > 0) take->animation.fps = options.fps;
   if (take->subject_height_m <= 0) take->subject_height_m = options.subject_height_m;
   if (take->animation.frame_count == 0) {

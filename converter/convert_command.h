@@ -17,6 +17,7 @@ struct ConvertOptions {
   double metres_per_unit = 0;        // BVH input: metres per file unit; 0 guesses
   bool fix_up_axis = true;           // BVH input: turn Z-up rigs to Y up
   bool body_mesh = true;             // glTF/FBX: include the skinned body mesh
+  bool to_body_model = false;        // mocap input: map onto the 16-joint body model by joint names
   std::string blender_path;          // FBX: Blender executable (default: $VID2RIG_BLENDER or PATH)
   std::string facing = "auto";       // video: front | back | auto
   std::string background_path;       // video: clean background plate

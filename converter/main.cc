@@ -69,6 +69,8 @@ int main(int argc, char** argv) {
   convert_cmd->add_option("--input-scale", convert.metres_per_unit,
                           "BVH input: metres per file unit (default: guessed from the figure's height)");
   convert_cmd->add_flag("!--keep-up-axis", convert.fix_up_axis, "BVH input: do not turn Z-up rigs to Y up");
+  convert_cmd->add_flag("--body-model", convert.to_body_model,
+                        "Mocap input: map it onto the 16-joint body model (CMU, Mixamo, Bandai, iClone rigs)");
   convert_cmd->add_flag("!--no-mesh", convert.body_mesh, "glTF/FBX: write joints only, without the skinned body mesh");
   convert_cmd->add_option("--blender", convert.blender_path, "FBX: Blender executable (default: $VID2RIG_BLENDER, then PATH)");
   convert_cmd->add_option("--facing", convert.facing, "Video: which way the subject faces the camera")

@@ -6,6 +6,7 @@
 #include <glm/geometric.hpp>
 
 #include "skeleton/anthropometry.h"
+#include "skeleton/frames.h"
 
 namespace vid2rig::body {
 namespace a = anthropometry;
@@ -75,29 +76,54 @@ Skeleton StandardSkeleton(double height_m) {
   return s;
 }
 
-Skeleton SkeletonWithBoneLengths(const std::array<double, kJointCount>& bone_lengths_m, double height_m) {
-  Skeleton s = StandardSkeleton(height_m);
-  s.rest_offsets_m[kAbdomen] = glm::vec3(0, bone_lengths_m[kAbdomen], 0);
-  for (int j = 1; j < kJointCount; ++j) {
-    s.rest_offsets_m[j] = glm::normalize(s.rest_offsets_m[j]) * static_cast<float>(bone_lengths_m[j]);
-  }
-  return s;
+namespace {
+
+double Median(std::vector<double>* values) {
+  if (values->empty()) return 0;
+  std::nth_element(values->begin(), values->begin() + values->size() / 2, values->end());
+  return (*values)[values->size() / 2];
 }
 
-std::array<double, kJointCount> MedianBoneLengths(std::span<const glm::vec3> joints_in_world_m) {
+// Children of the torso joints, placed in the torso frame rather than along a fixed T-pose direction.
+bool IsTorsoChild(int joint) { return kParents[joint] == kAbdomen || kParents[joint] == kChest; }
+
+}  // namespace
+
+Skeleton FitSkeleton(std::span<const glm::vec3> joints_in_world_m, double height_m) {
+  Skeleton s = StandardSkeleton(height_m);
   const size_t frames = joints_in_world_m.size() / kJointCount;
-  std::array<double, kJointCount> lengths{};
-  std::vector<double> samples(frames);
+  if (frames == 0) return s;
+  std::vector<double> samples[3];
   for (int j = 0; j < kJointCount; ++j) {
+    for (auto& axis : samples) axis.clear();
     for (size_t f = 0; f < frames; ++f) {
-      const glm::vec3* pose = &joints_in_world_m[f * kJointCount];
-      samples[f] = j == kAbdomen ? pose[j].y : glm::distance(pose[j], pose[kParents[j]]);
+      const glm::vec3* p = &joints_in_world_m[f * kJointCount];
+      if (j == kAbdomen) {
+        samples[1].push_back(p[kAbdomen].y);
+        continue;
+      }
+      const int parent = kParents[j];
+      if (!IsTorsoChild(j)) {
+        samples[0].push_back(glm::distance(p[j], p[parent]));
+        continue;
+      }
+      glm::mat3 world_from_torso;
+      const bool ok = parent == kAbdomen
+                          ? TorsoFrame(p[kChest] - p[kAbdomen], p[kLeftHip] - p[kRightHip], &world_from_torso)
+                          : TorsoFrame(p[kNeck] - p[kChest], p[kLeftShoulder] - p[kRightShoulder], &world_from_torso);
+      if (!ok) continue;
+      const glm::vec3 offset_in_torso = glm::transpose(world_from_torso) * (p[j] - p[parent]);
+      for (int axis = 0; axis < 3; ++axis) samples[axis].push_back(offset_in_torso[axis]);
     }
-    if (frames == 0) continue;
-    std::nth_element(samples.begin(), samples.begin() + frames / 2, samples.end());
-    lengths[j] = samples[frames / 2];
+    if (j == kAbdomen) {
+      s.rest_offsets_m[j] = glm::vec3(0, Median(&samples[1]), 0);
+    } else if (!IsTorsoChild(j)) {
+      s.rest_offsets_m[j] = glm::normalize(s.rest_offsets_m[j]) * static_cast<float>(Median(&samples[0]));
+    } else if (!samples[0].empty()) {
+      s.rest_offsets_m[j] = glm::vec3(Median(&samples[0]), Median(&samples[1]), Median(&samples[2]));
+    }
   }
-  return lengths;
+  return s;
 }
 
 bool IsBodyModel(const Skeleton& skeleton) {

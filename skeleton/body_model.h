@@ -56,13 +56,11 @@ std::array<glm::vec3, kJointCount> StandardRestPositions(double height_m);
 // The body-model Skeleton of the T-pose above.
 Skeleton StandardSkeleton(double height_m);
 
-// A T-pose Skeleton with the directions of the standard one and the given bone lengths, metres, where
-// bone_lengths_m[j] is the distance from joint j to its parent (the root's entry is its rest height).
-Skeleton SkeletonWithBoneLengths(const std::array<double, kJointCount>& bone_lengths_m, double height_m);
-
-// Bone lengths (joint to parent, metres) measured as the median over frames of per-frame 3D joint
-// positions [frame * kJointCount + joint]; entry 0 is the median root height.
-std::array<double, kJointCount> MedianBoneLengths(std::span<const glm::vec3> joints_in_world_m);
+// The body-model Skeleton that best fits per-frame 3D joint positions [frame * kJointCount + joint]
+// (world frame, metres): a T-pose whose limb bones have the median length over frames, and whose
+// torso joints (hips under the abdomen; neck and shoulders on the chest) sit at their median place in
+// the torso frame, so a rigid torso is reproduced exactly by the solver. End sites scale with height_m.
+Skeleton FitSkeleton(std::span<const glm::vec3> joints_in_world_m, double height_m);
 
 // True when the skeleton has exactly the body model's names and tree.
 bool IsBodyModel(const Skeleton& skeleton);

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <glm/gtc/quaternion.hpp>
+
 #include "skeleton/anthropometry.h"
 
 namespace vid2rig {
@@ -41,20 +43,22 @@ TEST(BodyModel, StandardSkeletonMatchesTheContract) {
   EXPECT_FALSE(s.end_sites_m[kLeftElbow].has_value());
 }
 
-TEST(BodyModel, MedianBoneLengthsRecoverTheSkeleton) {
-  const auto rest = StandardRestPositions(1.6);
+TEST(BodyModel, FitSkeletonRecoversBonesDespiteOutliersAndPose) {
+  // Truth: a 1.6 m body whose torso is turned and tilted; every third frame carries an outlier on the
+  // left forearm. The fitted rest offsets must equal the truth's (median ignores the outliers).
+  const Skeleton truth = StandardSkeleton(1.6);
+  const auto rest = RestJointPositions(truth);
+  const glm::quat turn = glm::angleAxis(0.7f, glm::normalize(glm::vec3(0.2f, 1, 0.3f)));
   std::vector<glm::vec3> frames;
   for (int f = 0; f < 7; ++f) {
     for (int j = 0; j < kJointCount; ++j) {
-      // Every third frame carries an outlier on the left forearm; the median ignores it.
-      glm::vec3 p = rest[j];
+      glm::vec3 p = turn * (rest[j] - rest[kAbdomen]) + glm::vec3(0, rest[kAbdomen].y, 0);
       if (f % 3 == 0 && j == kLeftWrist) p.x += 0.2f;
       frames.push_back(p);
     }
   }
-  const auto lengths = MedianBoneLengths(frames);
-  const Skeleton fitted = SkeletonWithBoneLengths(lengths, 1.6);
-  const Skeleton truth = StandardSkeleton(1.6);
+  const Skeleton fitted = FitSkeleton(frames, 1.6);
+  ASSERT_TRUE(IsBodyModel(fitted));
   for (int j = 0; j < kJointCount; ++j) {
     EXPECT_NEAR(glm::distance(fitted.rest_offsets_m[j], truth.rest_offsets_m[j]), 0, 1e-5) << kFileNames[j];
   }

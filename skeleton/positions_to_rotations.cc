@@ -9,25 +9,12 @@
 #include <glm/gtx/quaternion.hpp>
 
 #include "skeleton/body_model.h"
+#include "skeleton/frames.h"
 
 namespace vid2rig {
 namespace {
 
 using namespace body;
-
-// Orthonormal frame whose first column is `primary` and whose second lies in the plane of `primary`
-// and `secondary`. Returns false when the two are (nearly) parallel.
-bool FrameFromAxes(glm::vec3 primary, glm::vec3 secondary, glm::mat3* frame) {
-  const float primary_length = glm::length(primary);
-  if (!(primary_length > 1e-9f)) return false;
-  const glm::vec3 e1 = primary / primary_length;
-  glm::vec3 e2 = secondary - glm::dot(secondary, e1) * e1;
-  const float e2_length = glm::length(e2);
-  if (!(e2_length > 1e-6f * std::max(1.0f, glm::length(secondary)))) return false;
-  e2 /= e2_length;
-  *frame = glm::mat3(e1, e2, glm::cross(e1, e2));
-  return true;
-}
 
 // Any unit vector perpendicular to `v`.
 glm::vec3 AnyPerpendicular(glm::vec3 v) {
