@@ -169,7 +169,7 @@ Expected<Take> ReadJointsJson(std::istream& in, const ImportOptions& /*options*/
     }
   }
   const double height = take.subject_height_m > 0 ? take.subject_height_m : 1.75;
-  take.skeleton = body::SkeletonWithBoneLengths(body::MedianBoneLengths(joints_in_world_m), height);
+  take.skeleton = body::FitSkeleton(joints_in_world_m, height);
   PositionsToRotationsJob job;
   job.skeleton = &take.skeleton;
   job.joints_in_world_m = joints_in_world_m;

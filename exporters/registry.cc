@@ -21,7 +21,7 @@ namespace vid2rig {
 
 std::span<const ExporterEntry> Exporters() {
   static const ExporterEntry kTable[] = {
-      {"bvh", ".bvh", "Biovision Hierarchy: T-pose rest, Y up, metres, ZXY rotations", false, &WriteBvh},
+      {"bvh", ".bvh", "Biovision Hierarchy: rest pose in the OFFSETs (T-pose for the body model), Y up, metres", false, &WriteBvh},
       {"glb", ".glb", "glTF 2.0 binary: skinned body mesh, skin and one animation", false, &WriteGlb},
       {"gltf", ".gltf", "glTF 2.0 JSON with the buffer embedded", false, &WriteGltf},
       {"fbx", ".fbx", "FBX 7.4 binary, written by Blender's own exporter (needs Blender)", false, &WriteFbx},
