@@ -28,11 +28,13 @@ double Wrap(double value_deg, double near_deg) {
 glm::dvec3 EulerZxyDegreesFromQuat(const glm::quat& rotation, const glm::dvec3* previous) {
   // R = Rz Rx Ry gives m[2][1] = sin x (row 2, col 1), m[2][0] = -cos x sin y, m[2][2] = cos x cos y,
   // m[0][1] = -sin z cos x, m[1][1] = cos z cos x.
-  const glm::dmat3 m = glm::mat3_cast(glm::dquat(rotation));
+  const glm::dmat3 m = glm::mat3_cast(glm::normalize(glm::dquat(rotation)));
   const auto at = [&m](int row, int col) { return m[col][row]; };  // glm is column-major
-  const double sx = std::clamp(at(2, 1), -1.0, 1.0);
-  double x = std::asin(sx), y, z;
-  if (std::abs(sx) < 0.9999999) {
+  // cos x from the other two entries of the row, not from sqrt(1 - sin²x): exact close to the lock,
+  // where y and z stay well defined by atan2 of two small numbers of the same scale.
+  const double cx = std::hypot(at(2, 0), at(2, 2));
+  double x = std::atan2(at(2, 1), cx), y, z;
+  if (cx > 1e-12) {
     y = std::atan2(-at(2, 0), at(2, 2));
     z = std::atan2(-at(0, 1), at(1, 1));
   } else {  // gimbal lock: only z + y (or z - y) is defined; put it all in z
