@@ -1,10 +1,13 @@
 #include "converter/convert_command.h"
 
 #include <cmath>
+#include <cstdio>
+#include <memory>
 #include <filesystem>
 
 #include <fmt/format.h>
 
+#include "converter/commands.h"
 #include "exporters/registry.h"
 #include "skeleton/retarget.h"
 
@@ -107,6 +110,34 @@ Status RunConvert(const ConvertOptions& options) {
     }
   }
   return {};
+}
+
+void AddConvertCommand(CLI::App& app, int* exit_code) {
+  auto convert = std::make_shared<ConvertOptions>();
+  CLI::App* cmd = app.add_subcommand("convert", "Convert a video or a mocap file (.bvh .glb .gltf .json) to rigs");
+  cmd->footer(FormatsHelp());
+  cmd->add_option("INPUT", convert->input, "Input: a video, .bvh, .glb, .gltf or a joints .json")->required();
+  cmd->add_option("-o,--output", convert->outputs, "Output file; repeat for several. Format from the extension");
+  cmd->add_option("--joints", convert->joints_path, "Also write the per-frame joints file (JSON) here");
+  cmd->add_option("--subject-height", convert->subject_height_m, "Subject's standing height in metres (video scale)")
+      ->capture_default_str();
+  cmd->add_option("--fps", convert->fps, "Override the input's frame rate (frames per second)");
+  cmd->add_option("--input-scale", convert->metres_per_unit,
+                  "BVH input: metres per file unit (default: guessed from the figure's height)");
+  cmd->add_flag("!--keep-up-axis", convert->fix_up_axis, "BVH input: do not turn Z-up rigs to Y up");
+  cmd->add_flag("--body-model", convert->to_body_model,
+                "Mocap input: map it onto the 16-joint body model (CMU, Mixamo, Bandai, iClone rigs)");
+  cmd->add_flag("!--no-mesh", convert->body_mesh, "glTF/FBX: write joints only, without the skinned body mesh");
+  cmd->add_option("--blender", convert->blender_path, "FBX: Blender executable (default: $VID2RIG_BLENDER, then PATH)");
+  cmd->add_option("--facing", convert->facing, "Video: which way the subject faces the camera")
+      ->check(CLI::IsMember({"front", "back", "auto"}))
+      ->capture_default_str();
+  cmd->add_option("--background", convert->background_path, "Video: clean background plate image");
+  cmd->callback([convert, exit_code] {
+    const Status status = RunConvert(*convert);
+    if (!status) std::fprintf(stderr, "vid2rig: %s\n", status.error().message.c_str());
+    *exit_code = status ? 0 : ExitCode(status.error().kind);
+  });
 }
 
 }  // namespace vid2rig

@@ -1,0 +1,454 @@
+#!/usr/bin/env python3
+"""Integration tests: vid2rig's files read by the real external clients (Khronos glTF-Validator,
+Blender, the assimp CLI), and vid2rig's own command line. Standard library only.
+
+    integration.py --vid2rig BIN --source-dir DIR --shared-dir DIR --work-dir DIR TEST
+
+Exit 0 pass, 1 fail (one line per failure), 77 skipped (ctest SKIP_RETURN_CODE) when ../shared is absent.
+"""
+import argparse
+import glob
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+
+SKIP = 77
+INSTALL_HINT = "run scripts/install-deps.sh --test"
+FORMATS = ("bvh", "glb", "gltf", "fbx", "json")
+# The shared mocap clips whose GLB must pass the Khronos validator: CMU and the Xia style set.
+VALIDATOR_CLIP_PATTERNS = ("05_*", "06_*", "131_*", "002_*", "neutral_*", "angry_*", "old_*", "depressed_*")
+
+
+class Failed(Exception):
+    pass
+
+
+class Context:
+    def __init__(self, args):
+        self.vid2rig = os.path.abspath(args.vid2rig)
+        self.source_dir = os.path.abspath(args.source_dir)
+        self.shared_dir = os.path.abspath(args.shared_dir)
+        self.work_dir = os.path.abspath(args.work_dir)
+        self.failures = []
+
+    # --- inputs ---------------------------------------------------------------------------------
+    def has_shared(self):
+        return os.path.isdir(os.path.join(self.shared_dir, "data"))
+
+    def need_shared(self):
+        """Skips the test here when ../shared is absent, unless what ran before already failed."""
+        if not self.has_shared() and not self.failures:
+            print(f"SKIPPED: ../shared absent ({self.shared_dir})")
+            sys.exit(SKIP)
+        if not self.has_shared():
+            raise Failed(f"../shared absent ({self.shared_dir}): the rest of the test did not run")
+
+    def mocap(self, name):
+        return os.path.join(self.shared_dir, "data", "mocap", name)
+
+    def body_model_bvh(self):
+        """tests/data/body_model_walk.bvh, or while it is absent a small generated body-model clip."""
+        path = os.path.join(self.source_dir, "tests", "data", "body_model_walk.bvh")
+        if os.path.isfile(path):
+            return path
+        print(f"NOTE: {os.path.relpath(path, self.source_dir)} absent: using a generated 10-frame body-model clip")
+        os.makedirs(self.out("input"), exist_ok=True)  # not beside the outputs of the same stem
+        path = self.out(os.path.join("input", "body_model_generated.bvh"))
+        with open(path, "w") as f:
+            f.write(body_model_bvh_text())
+        return path
+
+    # --- tools ----------------------------------------------------------------------------------
+    def tool(self, name, env_var=None):
+        path = os.environ.get(env_var) if env_var else None
+        path = path or shutil.which(name)
+        if not path:
+            raise Failed(f"{name} not found on PATH: {INSTALL_HINT}")
+        return path
+
+    def blender_check(self, script, *args, timeout=300):
+        blender = self.tool("blender", "VID2RIG_BLENDER")
+        script_path = os.path.join(self.source_dir, "tests", "blender", script)
+        # --python-exit-code: a script that does not even compile must not let Blender exit 0.
+        result = self.run([blender, "--background", "--factory-startup", "--python-exit-code", "1",
+                           "--python", script_path, "--",
+                           *args], timeout=timeout, check=False)
+        if result.returncode != 0:
+            # The check prints its failure lines on stdout among Blender's own noise; keep them.
+            lines = [l for l in result.stdout.splitlines() if not l.startswith(("\t", " ", "Blender "))]
+            self.fail(f"{script} {' '.join(os.path.basename(a) for a in args)}: exit {result.returncode}",
+                      lines[-20:] + result.stderr.splitlines()[-5:])
+
+    def assimp_info(self, path):
+        assimp = self.tool("assimp")
+        result = self.run([assimp, "info", path], timeout=120)
+        return AssimpInfo(result.stdout)
+
+    # --- running --------------------------------------------------------------------------------
+    def run(self, cmd, timeout=300, check=True, env=None):
+        try:
+            result = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
+                                    env=child_environment(env), errors="replace")
+        except subprocess.TimeoutExpired:
+            raise Failed(f"timed out after {timeout} s: {' '.join(cmd)}")
+        if check and result.returncode != 0:
+            raise Failed(f"exit {result.returncode}: {' '.join(cmd)}\n" +
+                         "\n".join((result.stdout + result.stderr).splitlines()[-20:]))
+        return result
+
+    def convert(self, input_path, *outputs, joints=None):
+        cmd = [self.vid2rig, "convert", input_path]
+        for out in outputs:
+            cmd += ["-o", out]
+        if joints:
+            cmd += ["--joints", joints]
+        self.run(cmd)
+
+    def out(self, name):
+        return os.path.join(self.work_dir, name)
+
+    def fail(self, message, details=()):
+        self.failures.append(message)
+        print(f"FAIL: {message}")
+        for line in details:
+            print(f"    {line}")
+
+
+def child_environment(env=None):
+    """env (default ours) without the interpreter directories a pyenv shim or a venv put first on PATH:
+    Debian's Blender takes its Python home from the first python3 on PATH, and under pyenv's 3.11 it
+    then misses Debian's dist-packages (numpy), so every glTF import fails."""
+    env = dict(os.environ if env is None else env)
+    shadowing = [os.path.join(env["PYENV_ROOT"], "versions")] if env.get("PYENV_ROOT") else []
+    shadowing += [env["VIRTUAL_ENV"]] if env.get("VIRTUAL_ENV") else []
+    entries = env.get("PATH", "").split(os.pathsep)
+    env["PATH"] = os.pathsep.join(e for e in entries
+                                  if not any(e == d or e.startswith(d + os.sep) for d in shadowing))
+    return env
+
+
+def normalized(name):
+    """Joint names compare as the contract maps them: joints file left_hip, BVH/glTF node LeftHip."""
+    return name.replace("_", "").lower()
+
+
+def missing_joints(joint_names, node_names):
+    nodes = {normalized(n) for n in node_names}
+    return [n for n in joint_names if normalized(n) not in nodes]
+
+
+class AssimpInfo:
+    """The parts of `assimp info` output the tests read: the summary counts and the node names."""
+
+    def __init__(self, text):
+        self.text = text
+        self.counts = {m.group(1): int(m.group(2))
+                       for m in re.finditer(r"^(Nodes|Meshes|Animations|Bones|Animation Channels):\s+(\d+)",
+                                            text, re.M)}
+        self.nodes = []
+        if "Node hierarchy:" in text:
+            for line in text.split("Node hierarchy:", 1)[1].splitlines():
+                name = re.sub(r"^[\s│├└╴─]+", "", line)
+                name = re.sub(r" \(mesh[^)]*\)$", "", name).strip()
+                if name:
+                    self.nodes.append(name)
+
+
+# --- BVH facts the tests compare against ------------------------------------------------------
+def bvh_facts(path):
+    """(joint names in file order, frame count, fps) from a BVH's text."""
+    names, frames, frame_time = [], None, None
+    with open(path) as f:
+        for line in f:
+            tokens = line.split()
+            if tokens[:1] in (["ROOT"], ["JOINT"]):
+                names.append(tokens[1])
+            elif tokens[:1] == ["Frames:"]:
+                frames = int(tokens[1])
+            elif tokens[:2] == ["Frame", "Time:"]:
+                frame_time = float(tokens[2])
+                break
+    if frames is None or not frame_time:
+        raise Failed(f"{path}: no Frames / Frame Time")
+    return names, frames, 1.0 / frame_time
+
+
+def joints_file_facts(path):
+    with open(path) as f:
+        joints = json.load(f)
+    return joints["joints"], len(joints["frames"])
+
+
+# --- the tests --------------------------------------------------------------------------------
+def khronos_validator_cmu_xia(ctx):
+    node = ctx.tool("node")
+    validator = os.path.join(ctx.source_dir, "tests", "tools", "gltf_validate.mjs")
+    if not os.path.isdir(os.path.join(ctx.source_dir, "tests", "tools", "node_modules", "gltf-validator")):
+        raise Failed(f"tests/tools/node_modules/gltf-validator missing: {INSTALL_HINT}")
+    inputs = [ctx.body_model_bvh()]
+    if ctx.has_shared():
+        for pattern in VALIDATOR_CLIP_PATTERNS:
+            inputs += sorted(glob.glob(ctx.mocap(pattern + ".bvh")))
+    jobs = [(bvh, ctx.out(os.path.splitext(os.path.basename(bvh))[0] + ".glb")) for bvh in inputs]
+    if ctx.has_shared():
+        # One .gltf too: the JSON + embedded buffer variant of the same writer.
+        jobs.append((ctx.mocap("05_01.bvh"), ctx.out("05_01.gltf")))
+    outputs = []
+    for bvh, out in jobs:
+        try:
+            ctx.convert(bvh, out)
+            outputs.append(out)
+        except Failed as error:
+            ctx.fail(str(error))
+    if outputs:
+        result = ctx.run([node, validator, *outputs], check=False)
+        if result.returncode != 0:
+            ctx.fail(f"Khronos glTF-Validator reports errors or warnings on {len(outputs)} files",
+                     (result.stdout + result.stderr).splitlines()[-40:])
+        else:
+            print(f"validated {len(outputs)} files: 0 errors, 0 warnings")
+    ctx.need_shared()
+
+
+def blender_bvh_roundtrip(ctx):
+    inputs = [ctx.body_model_bvh()]
+    if ctx.has_shared():
+        inputs.append(ctx.mocap("05_01.bvh"))
+    for bvh in inputs:
+        stem = os.path.splitext(os.path.basename(bvh))[0]
+        out_bvh, out_json = ctx.out(stem + ".bvh"), ctx.out(stem + ".json")
+        ctx.convert(bvh, out_bvh, joints=out_json)
+        _, n_frames = joints_file_facts(out_json)
+        ctx.blender_check("check_bvh.py", out_bvh, out_json)  # the middle frame
+        ctx.blender_check("check_bvh.py", out_bvh, out_json, "--frame", str(n_frames - 1))
+    ctx.need_shared()
+
+
+def convert_with_joints(ctx, bvh, out):
+    """Converts bvh to out plus a joints file; (joint names, frame count) of what was written."""
+    joints_path = os.path.splitext(out)[0] + ".joints.json"
+    ctx.convert(bvh, out, joints=joints_path)
+    names, n_frames = joints_file_facts(joints_path)
+    _, bvh_frames, _ = bvh_facts(bvh)
+    if n_frames != bvh_frames:
+        ctx.fail(f"{os.path.basename(joints_path)}: {n_frames} frames, input has {bvh_frames}")
+    return names, n_frames
+
+
+def blender_glb_import(ctx):
+    ctx.need_shared()
+    bvh = ctx.mocap("05_01.bvh")
+    glb = ctx.out("05_01.glb")
+    names, n_frames = convert_with_joints(ctx, bvh, glb)
+    _, _, fps = bvh_facts(bvh)
+    ctx.blender_check("check_glb.py", glb, str(n_frames), str(len(names)), "--fps", f"{fps:.6f}")
+
+
+def fbx_roundtrip(ctx):
+    ctx.need_shared()
+    ctx.tool("blender", "VID2RIG_BLENDER")
+    fbx = ctx.out("05_01.fbx")
+    names, n_frames = convert_with_joints(ctx, ctx.mocap("05_01.bvh"), fbx)
+    joints_path = os.path.splitext(fbx)[0] + ".joints.json"
+    ctx.blender_check("check_fbx.py", fbx, str(n_frames), str(len(names)), "--joints", joints_path)
+    ctx.blender_check("check_fbx.py", fbx, str(n_frames), str(len(names)), "--joints", joints_path,
+                      "--frame", str(n_frames - 1))
+    info = ctx.assimp_info(fbx)
+    missing = missing_joints(names, info.nodes)
+    if missing:
+        ctx.fail(f"assimp info {os.path.basename(fbx)}: no node for bones {', '.join(missing)}")
+    if info.counts.get("Animations") != 1:
+        ctx.fail(f"assimp info {os.path.basename(fbx)}: {info.counts.get('Animations')} animations, expected 1")
+
+
+def assimp_cli_reads_ours(ctx):
+    ctx.need_shared()
+    for ext in (".bvh", ".glb"):
+        path = ctx.out("05_01" + ext)
+        names, _ = convert_with_joints(ctx, ctx.mocap("05_01.bvh"), path)
+        info = ctx.assimp_info(path)
+        label = f"assimp info {os.path.basename(path)}"
+        missing = missing_joints(names, info.nodes)
+        if missing:
+            ctx.fail(f"{label}: no node for joints {', '.join(missing)}")
+        if info.counts.get("Animations") != 1:
+            ctx.fail(f"{label}: {info.counts.get('Animations')} animations, expected 1")
+        # One channel per animated joint: every joint has a rotation channel in both formats.
+        if info.counts.get("Animation Channels") != len(names):
+            ctx.fail(f"{label}: {info.counts.get('Animation Channels')} animation channels, "
+                     f"expected {len(names)} (one per joint)")
+        if ext == ".bvh":
+            joints = [n for n in info.nodes if not n.startswith("EndSite_")]
+            if len(joints) != len(names):
+                ctx.fail(f"{label}: {len(joints)} joint nodes, expected {len(names)}")
+
+
+def broken_copies(ctx):
+    """Damaged copies of shared files, each a defect vid2rig validate must report."""
+    data = os.path.join(ctx.shared_dir, "data")
+    with open(os.path.join(data, "mocap", "05_01.bvh"), "rb") as f:
+        bvh = f.read()
+    with open(os.path.join(data, "rigs", "CesiumMan.glb"), "rb") as f:
+        glb = f.read()
+    with open(os.path.join(data, "rigs", "SimpleSkin.gltf")) as f:
+        gltf = json.load(f)
+
+    broken = {}
+    broken["truncated.bvh"] = bvh[:len(bvh) * 2 // 3]  # mid-line, frames missing
+    lines = bvh.decode().split("\n")
+    motion = lines.index(next(l for l in lines if l.startswith("Frame Time:"))) + 1
+    middle = motion + (len(lines) - motion) // 2
+    lines[middle] = lines[middle].rsplit(None, 1)[0]  # one value short
+    broken["missing_value.bvh"] = "\n".join(lines).encode()
+    zeroed = bytearray(glb)
+    zeroed[40:200] = bytes(160)  # inside the JSON chunk
+    broken["zeroed.glb"] = bytes(zeroed)
+    broken["truncated.glb"] = glb[:len(glb) // 2]
+    gltf["accessors"][0]["count"] *= 1000  # far past its buffer view
+    broken["bad_accessor_count.gltf"] = json.dumps(gltf).encode()
+
+    paths = []
+    for name, content in broken.items():
+        paths.append(ctx.out(name))
+        with open(paths[-1], "wb") as f:
+            f.write(content)
+    return paths
+
+
+def validate_shared_files(ctx):
+    ctx.need_shared()
+    data = os.path.join(ctx.shared_dir, "data")
+    good = sorted(glob.glob(os.path.join(data, "rigs", "*.gl*")) + glob.glob(os.path.join(data, "mocap", "*.bvh")))
+    result = ctx.run([ctx.vid2rig, "validate", *good], check=False)
+    if result.returncode != 0:
+        ctx.fail(f"vid2rig validate exits {result.returncode} on the {len(good)} shared rigs and clips",
+                 (result.stdout + result.stderr).splitlines()[:40])
+    bad = broken_copies(ctx)
+    for path in bad:
+        result = ctx.run([ctx.vid2rig, "validate", path], check=False)
+        output = (result.stdout + result.stderr).strip()
+        if result.returncode == 0:
+            ctx.fail(f"vid2rig validate exits 0 on broken {os.path.basename(path)}")
+        elif not output:
+            ctx.fail(f"vid2rig validate prints nothing on broken {os.path.basename(path)}")
+        elif result.returncode < 0:
+            ctx.fail(f"vid2rig validate killed by signal {-result.returncode} on {os.path.basename(path)}")
+    # All at once: non-zero, and every broken file named in the report.
+    result = ctx.run([ctx.vid2rig, "validate", *bad, good[0]], check=False)
+    output = result.stdout + result.stderr
+    if result.returncode == 0:
+        ctx.fail("vid2rig validate exits 0 on a list of broken files")
+    unnamed = [os.path.basename(p) for p in bad if os.path.basename(p) not in output]
+    if unnamed:
+        ctx.fail(f"vid2rig validate on several files names no defect of {', '.join(unnamed)}",
+                 output.splitlines()[:20])
+
+
+# The contract's 16-joint body model in a T-pose (metres): (name, parent, offset from the parent, end site).
+BODY_MODEL_T_POSE = (
+    ("Abdomen", None, (0, 0, 0), None), ("Chest", "Abdomen", (0, 0.25, 0), None),
+    ("Neck", "Chest", (0, 0.25, 0), None), ("Head", "Neck", (0, 0.1, 0), (0, 0.12, 0)),
+    ("LeftShoulder", "Chest", (0.18, 0.2, 0), None), ("LeftElbow", "LeftShoulder", (0.28, 0, 0), None),
+    ("LeftWrist", "LeftElbow", (0.25, 0, 0), (0.08, 0, 0)),
+    ("RightShoulder", "Chest", (-0.18, 0.2, 0), None), ("RightElbow", "RightShoulder", (-0.28, 0, 0), None),
+    ("RightWrist", "RightElbow", (-0.25, 0, 0), (-0.08, 0, 0)),
+    ("LeftHip", "Abdomen", (0.1, -0.1, 0), None), ("LeftKnee", "LeftHip", (0, -0.42, 0), None),
+    ("LeftAnkle", "LeftKnee", (0, -0.4, 0), (0, -0.05, 0.12)),
+    ("RightHip", "Abdomen", (-0.1, -0.1, 0), None), ("RightKnee", "RightHip", (0, -0.42, 0), None),
+    ("RightAnkle", "RightKnee", (0, -0.4, 0), (0, -0.05, 0.12)))
+
+
+def body_model_bvh_text(n_frames=10):
+    """A small body-model BVH whose joints bend a little each frame; needs no ../shared. The root's
+    OFFSET is 0: Blender and Assimp take root position channels as absolute, bvhfk.py adds the OFFSET."""
+    def joint(name, depth):
+        _, parent, offset, end = next(j for j in BODY_MODEL_T_POSE if j[0] == name)
+        pad = "  " * depth
+        channels = ("6 Xposition Yposition Zposition Zrotation Xrotation Yrotation" if parent is None
+                    else "3 Zrotation Xrotation Yrotation")
+        lines = [f"{pad}{'ROOT' if parent is None else 'JOINT'} {name}", f"{pad}{{",
+                 f"{pad}  OFFSET {offset[0]} {offset[1]} {offset[2]}", f"{pad}  CHANNELS {channels}"]
+        for child in (j[0] for j in BODY_MODEL_T_POSE if j[1] == name):
+            lines += joint(child, depth + 1)
+        if end:
+            lines += [f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET {end[0]} {end[1]} {end[2]}", f"{pad}  }}"]
+        return lines + [f"{pad}}}"]
+
+    frames = []
+    for f in range(n_frames):
+        values = [0.05 * f, 1.0, 0.0, 0.0, 0.0, 2.0 * f] + [float(f), 0.5 * f, 0.0] * (len(BODY_MODEL_T_POSE) - 1)
+        frames.append(" ".join(f"{v:g}" for v in values))
+    # Written in DFS order, the order BODY_MODEL_T_POSE's channels are listed in.
+    return "\n".join(["HIERARCHY", *joint("Abdomen", 0), "MOTION", f"Frames: {n_frames}",
+                      "Frame Time: 0.0333333", *frames]) + "\n"
+
+
+def fbx_without_blender(ctx):
+    bvh = ctx.out("body_model.bvh")
+    with open(bvh, "w") as f:
+        f.write(body_model_bvh_text())
+    out_dir = ctx.out("out")
+    os.makedirs(out_dir)
+    fbx = os.path.join(out_dir, "x.fbx")
+    empty_bin = ctx.out("empty-bin")  # PATH with nothing on it: no blender to find
+    os.makedirs(empty_bin)
+    env = {k: v for k, v in os.environ.items() if k != "VID2RIG_BLENDER"}
+    env["PATH"] = empty_bin
+    result = ctx.run([ctx.vid2rig, "convert", bvh, "-o", fbx], check=False, env=env)
+    output = result.stdout + result.stderr
+    if result.returncode == 0:
+        ctx.fail("vid2rig convert to .fbx without Blender exits 0")
+    for phrase in ("Blender", "apt-get install blender"):
+        if phrase not in output:
+            ctx.fail(f"vid2rig convert to .fbx without Blender does not say {phrase!r}", output.splitlines()[:10])
+    left = os.listdir(out_dir)
+    if left:
+        ctx.fail(f"vid2rig convert to .fbx without Blender left {', '.join(left)} behind")
+
+
+def cli_help(ctx):
+    # validate reads no FBX, so its help need not name it.
+    for args, formats in ((["--help"], FORMATS), (["convert", "--help"], FORMATS),
+                          (["validate", "--help"], [f for f in FORMATS if f != "fbx"])):
+        label = "vid2rig " + " ".join(args)
+        result = ctx.run([ctx.vid2rig, *args], check=False)
+        if result.returncode != 0:
+            ctx.fail(f"{label} exits {result.returncode}")
+        text = (result.stdout + result.stderr).lower()
+        missing = [f for f in formats if not re.search(rf"\b{f}\b", text)]
+        if missing:
+            ctx.fail(f"{label} does not list {', '.join(missing)}")
+
+
+TESTS = {t.__name__: t for t in (khronos_validator_cmu_xia, blender_bvh_roundtrip, blender_glb_import,
+                                 fbx_roundtrip, assimp_cli_reads_ours, validate_shared_files,
+                                 fbx_without_blender, cli_help)}
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--vid2rig", required=True)
+    parser.add_argument("--source-dir", required=True)
+    parser.add_argument("--shared-dir", required=True)
+    parser.add_argument("--work-dir", required=True)
+    parser.add_argument("test", choices=sorted(TESTS))
+    args = parser.parse_args()
+    ctx = Context(args)
+    shutil.rmtree(ctx.work_dir, ignore_errors=True)
+    os.makedirs(ctx.work_dir)
+    try:
+        TESTS[args.test](ctx)
+    except Failed as error:
+        ctx.fail(str(error))
+    if ctx.failures:
+        print(f"{len(ctx.failures)} check(s) failed")
+        return 1
+    print("PASSED")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
