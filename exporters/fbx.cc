@@ -61,9 +61,10 @@ Status WriteFbx(const Take& take, const ExportOptions& options, std::ostream& ou
     if (!glb_out) return MakeError(ErrorKind::kOutput, "FBX export: cannot write the intermediate GLB");
   }
   if (auto status = WriteText(script, kGlbToFbxScript); !status) return status;
+  const std::vector<std::string> environment = EnvironmentForSystemPython();
   Expected<int> exit_code = RunProcess({blender, "--background", "--factory-startup", "--python-exit-code", "1",
                                         "--python", script.string(), "--", glb.string(), fbx.string()},
-                                       log);
+                                       log, &environment);
   if (!exit_code) return std::unexpected(exit_code.error());
   std::error_code ec;
   if (*exit_code != 0 || !fs::exists(fbx, ec) || fs::file_size(fbx, ec) == 0) {

@@ -28,7 +28,31 @@ std::string FindOnPath(const std::string& name) {
   return {};
 }
 
-Expected<int> RunProcess(const std::vector<std::string>& argv, const std::filesystem::path& log_path) {
+std::vector<std::string> EnvironmentForSystemPython() {
+  std::vector<std::string> environment;
+  for (char** e = environ; *e; ++e) {
+    const std::string entry(*e);
+    if (entry.rfind("PYTHONHOME=", 0) == 0 || entry.rfind("PYTHONPATH=", 0) == 0 ||
+        entry.rfind("VIRTUAL_ENV=", 0) == 0) {
+      continue;
+    }
+    if (entry.rfind("PATH=", 0) == 0) {
+      std::stringstream dirs(entry.substr(5));
+      std::string dir, path;
+      while (std::getline(dirs, dir, ':')) {
+        if (dir.find("/.pyenv/") != std::string::npos || dir.find("/venv/") != std::string::npos) continue;
+        path += (path.empty() ? "" : ":") + dir;
+      }
+      environment.push_back("PATH=" + path);
+      continue;
+    }
+    environment.push_back(entry);
+  }
+  return environment;
+}
+
+Expected<int> RunProcess(const std::vector<std::string>& argv, const std::filesystem::path& log_path,
+                         const std::vector<std::string>* environment) {
   if (argv.empty()) return MakeError(ErrorKind::kInternal, "RunProcess: no command");
   std::vector<char*> args;
   for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
@@ -38,8 +62,13 @@ Expected<int> RunProcess(const std::vector<std::string>& argv, const std::filesy
   posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
   posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
+  std::vector<char*> env;
+  if (environment) {
+    for (const std::string& e : *environment) env.push_back(const_cast<char*>(e.c_str()));
+    env.push_back(nullptr);
+  }
   pid_t pid = 0;
-  const int rc = posix_spawnp(&pid, args[0], &actions, nullptr, args.data(), environ);
+  const int rc = posix_spawnp(&pid, args[0], &actions, nullptr, args.data(), environment ? env.data() : environ);
   posix_spawn_file_actions_destroy(&actions);
   if (rc != 0) return MakeError(ErrorKind::kInternal, fmt::format("cannot start {}", argv[0]));
   int status = 0;
