@@ -22,41 +22,20 @@
 #include "skeleton/body_model.h"
 #include "skeleton/euler.h"
 #include "skeleton/forward_kinematics.h"
+#include "skeleton/test_util.h"
 
 namespace vid2rig {
 namespace {
 
-// Smooth but large rotations: every joint turns about a slowly tumbling axis by up to ~170°, and the
-// left elbow passes through near-gimbal-lock poses (x = ±89.9° in ZXY).
+// Smooth but large rotations (up to ~170°), and the left elbow passes through near-gimbal-lock poses
+// (x = ±89.9° in ZXY).
 Animation SmoothRandomAnimation(const Skeleton& skeleton, int frame_count, unsigned seed) {
-  std::mt19937 random(seed);
-  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  Animation animation = testing::TumblingAnimation(skeleton, frame_count, seed, 170, 29.97);
   const int joints = skeleton.JointCount();
-  Animation animation;
-  animation.fps = 29.97;
-  animation.frame_count = frame_count;
-  std::vector<glm::dvec3> phase(joints), rate(joints);
-  std::vector<double> amplitude(joints);
-  for (int j = 0; j < joints; ++j) {
-    phase[j] = 3.0 * glm::dvec3(uniform(random), uniform(random), uniform(random));
-    rate[j] = 0.1 + 0.1 * glm::dvec3(uniform(random), uniform(random), uniform(random));
-    amplitude[j] = 100.0 + 70.0 * uniform(random);
-  }
-  for (int f = 0; f < frame_count; ++f) {
-    animation.root_translations_m.push_back(glm::vec3(0.5 * std::sin(0.1 * f), 1.0 + 0.1 * std::cos(0.2 * f), 0.03 * f));
-    for (int j = 0; j < joints; ++j) {
-      const glm::dvec3 angle = phase[j] + static_cast<double>(f) * rate[j];
-      const glm::vec3 axis = glm::normalize(glm::vec3(std::sin(angle.x), std::cos(angle.y), std::sin(angle.z) + 0.3));
-      const float radians = static_cast<float>(glm::radians(amplitude[j] * std::sin(0.15 * f + phase[j].x)));
-      glm::quat rotation = glm::angleAxis(radians, axis);
-      if (j == 5 % joints && f >= 10 && f < 30) {
-        const double x_deg = f < 20 ? 89.9 : -89.9;
-        const char axes[] = {'Z', 'X', 'Y'};
-        const double degrees[] = {10.0 * f, x_deg, 50.0 - 3.0 * f};
-        rotation = QuatFromEulerDegrees(axes, degrees);
-      }
-      animation.local_rotations.push_back(rotation);
-    }
+  for (int f = 10; f < std::min(frame_count, 30); ++f) {
+    const char axes[] = {'Z', 'X', 'Y'};
+    const double degrees[] = {10.0 * f, f < 20 ? 89.9 : -89.9, 50.0 - 3.0 * f};
+    animation.local_rotations[static_cast<size_t>(f) * joints + 5 % joints] = QuatFromEulerDegrees(axes, degrees);
   }
   return animation;
 }

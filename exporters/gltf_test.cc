@@ -26,37 +26,15 @@
 #include "exporters/gltf.h"
 #include "skeleton/body_model.h"
 #include "skeleton/forward_kinematics.h"
+#include "skeleton/test_util.h"
 
 namespace vid2rig {
 namespace {
 
 namespace fs = std::filesystem;
 
-// Smooth motion with large turns: each joint rotates about a slowly tumbling axis by up to ~120°.
 Animation SmoothRandomAnimation(const Skeleton& skeleton, int frame_count, unsigned seed) {
-  std::mt19937 random(seed);
-  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
-  const int joints = skeleton.JointCount();
-  Animation animation;
-  animation.fps = 30;
-  animation.frame_count = frame_count;
-  std::vector<glm::dvec3> phase(joints);
-  std::vector<double> amplitude(joints);
-  for (int j = 0; j < joints; ++j) {
-    phase[j] = 3.0 * glm::dvec3(uniform(random), uniform(random), uniform(random));
-    amplitude[j] = glm::radians(60.0 + 60.0 * uniform(random));
-  }
-  for (int f = 0; f < frame_count; ++f) {
-    animation.root_translations_m.push_back(
-        glm::vec3(0.4 * std::sin(0.1 * f), 1.0 + 0.05 * std::cos(0.3 * f), 0.02 * f));
-    for (int j = 0; j < joints; ++j) {
-      const glm::dvec3 angle = phase[j] + 0.12 * f;
-      const glm::vec3 axis = glm::normalize(glm::vec3(std::sin(angle.x), std::cos(angle.y), std::sin(angle.z) + 0.3));
-      const float radians = static_cast<float>(amplitude[j] * std::sin(0.15 * f + phase[j].x));
-      animation.local_rotations.push_back(glm::angleAxis(radians, axis));
-    }
-  }
-  return animation;
+  return testing::TumblingAnimation(skeleton, frame_count, seed, 120);
 }
 
 Take BodyTake(int frame_count = 30) {
@@ -193,7 +171,7 @@ void ExpectSamePositions(const Take& a, const Take& b, double tolerance_m) {
 // Keeps what the tests wrote for the Khronos validator: VID2RIG_KEEP_GLB=1 writes under TempDir().
 void Keep(const std::string& name, const std::string& bytes) {
   if (!std::getenv("VID2RIG_KEEP_GLB")) return;
-  const fs::path path = fs::path(testing::TempDir()) / name;
+  const fs::path path = fs::path(::testing::TempDir()) / name;
   std::ofstream(path, std::ios::binary) << bytes;
   std::printf("kept %s\n", path.string().c_str());
 }
@@ -428,7 +406,7 @@ TEST(GltfValidator, CleanOnTheSharedRigs) {
 }
 
 // Our GLB with one defect planted through tinygltf.
-class BrokenGlb : public testing::Test {
+class BrokenGlb : public ::testing::Test {
  protected:
   void SetUp() override { model_ = ParseModel(Written(BodyTake(30), true)); }
 

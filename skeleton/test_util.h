@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <random>
+#include <vector>
 
 #include <glm/gtc/quaternion.hpp>
 
@@ -43,6 +44,35 @@ inline Take SmoothRandomBodyTake(int frames, double amplitude_rad, unsigned seed
     }
   }
   return take;
+}
+
+// Smooth motion with large turns for any skeleton: each joint rotates about a slowly tumbling axis by
+// up to about `max_angle_deg`, while the root wanders; deterministic for a given seed.
+inline Animation TumblingAnimation(const Skeleton& skeleton, int frame_count, unsigned seed, double max_angle_deg,
+                                   double fps = 30) {
+  std::mt19937 random(seed);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  const int joints = skeleton.JointCount();
+  Animation animation;
+  animation.fps = fps;
+  animation.frame_count = frame_count;
+  std::vector<glm::dvec3> phase(joints), rate(joints);
+  std::vector<double> amplitude_deg(joints);
+  for (int j = 0; j < joints; ++j) {
+    phase[j] = 3.0 * glm::dvec3(uniform(random), uniform(random), uniform(random));
+    rate[j] = 0.1 + 0.1 * glm::dvec3(uniform(random), uniform(random), uniform(random));
+    amplitude_deg[j] = max_angle_deg * (0.6 + 0.4 * uniform(random));
+  }
+  for (int f = 0; f < frame_count; ++f) {
+    animation.root_translations_m.push_back(glm::vec3(0.5 * std::sin(0.1 * f), 1.0 + 0.1 * std::cos(0.2 * f), 0.03 * f));
+    for (int j = 0; j < joints; ++j) {
+      const glm::dvec3 angle = phase[j] + static_cast<double>(f) * rate[j];
+      const glm::vec3 axis = glm::normalize(glm::vec3(std::sin(angle.x), std::cos(angle.y), std::sin(angle.z) + 0.3));
+      const float radians = static_cast<float>(glm::radians(amplitude_deg[j] * std::sin(0.15 * f + phase[j].x)));
+      animation.local_rotations.push_back(glm::angleAxis(radians, axis));
+    }
+  }
+  return animation;
 }
 
 }  // namespace vid2rig::testing
