@@ -12,6 +12,30 @@ endif()
 
 option(VID2RIG_BUILD_TESTS "Build the unit and integration tests" ON)
 option(VID2RIG_BUILD_BENCHMARKS "Build the benchmarks" ON)
+option(VID2RIG_SANITIZE "Build everything with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(VID2RIG_FUZZ "Build the libFuzzer targets in tests/fuzz (clang >= 16 only)" OFF)
+
+# Sanitizers: any report aborts the process, so a ctest run fails on the first one.
+set(vid2rig_sanitize_flags -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+if(VID2RIG_SANITIZE AND NOT VID2RIG_FUZZ)
+  add_compile_options(${vid2rig_sanitize_flags})
+  add_link_options(${vid2rig_sanitize_flags})
+endif()
+# Fuzzing: every library gets coverage instrumentation (fuzzer-no-link) plus ASan/UBSan; only the fuzz
+# targets link the libFuzzer main. clang 14 (Debian's default) cannot compile libstdc++ 12's
+# std::expected (no conditionally trivial destructors, P0848); clang 16 can, but like every clang before
+# 19 it reports __cpp_concepts 201907, which hides <expected>. Only <expected> tests for 202002.
+if(VID2RIG_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang" OR CMAKE_CXX_COMPILER_VERSION VERSION_LESS 16)
+    message(FATAL_ERROR "VID2RIG_FUZZ needs clang++ >= 16 (Debian: clang-16 libclang-rt-16-dev), "
+                        "e.g. CXX=clang++-16; this is ${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}")
+  endif()
+  if(CMAKE_CXX_COMPILER_VERSION VERSION_LESS 19)
+    add_compile_options(-U__cpp_concepts -D__cpp_concepts=202002L)
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link ${vid2rig_sanitize_flags})
+  add_link_options(${vid2rig_sanitize_flags})
+endif()
 
 # Every dependency is a Debian package found through its CMake config; nothing is vendored or downloaded.
 find_package(glm REQUIRED)

@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "converter/commands.h"
+#include "converter/video_pipeline.h"
 #include "exporters/registry.h"
 #include "skeleton/retarget.h"
 
@@ -53,12 +54,48 @@ Expected<std::vector<PlannedOutput>> PlanOutputs(const ConvertOptions& options) 
   return plan;
 }
 
-bool IsVideoPath(const fs::path& path) {
-  const std::string e = path.extension().string();
-  for (const char* video : {".mp4", ".mov", ".avi", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg"}) {
-    if (e == video) return true;
+// Anything that is not a mocap format we read goes to the video pipeline (FFmpeg decodes the rest).
+bool IsMocapPath(const fs::path& path) { return FindImporterByExtension(path.extension().string()) != nullptr; }
+
+Expected<Take> ReadMocap(const ConvertOptions& options) {
+  ImportOptions import_options;
+  import_options.metres_per_unit = options.metres_per_unit;
+  import_options.fix_up_axis = options.fix_up_axis;
+  Expected<Take> take = ImportFile(options.input, import_options);
+  if (take && options.to_body_model) {
+    take = RetargetToBodyModel(*take);
+    if (!take) return std::unexpected(WithContext(take.error(), options.input + ": "));
   }
-  return path.string().find('%') != std::string::npos || path.string().rfind("camera:", 0) == 0;
+  return take;
+}
+
+// Runs the vision pipeline and tells the user on stderr what it decided (method, first frame, facing).
+Expected<Take> ReadVideo(const ConvertOptions& options) {
+  VideoConvertOptions video;
+  video.input = options.input;
+  video.subject_height_m = options.subject_height_m;
+  video.facing = options.facing;
+  video.background_path = options.background_path;
+  video.video.fps_override = options.fps;
+  if (options.smoothing == "none") video.smoothing.method = SmoothingMethod::kNone;
+  if (options.smoothing == "oneeuro") video.smoothing.method = SmoothingMethod::kOneEuro;
+  if (options.smoothing == "butterworth") video.smoothing.method = SmoothingMethod::kButterworth;
+  VideoConvertReport report;
+  Expected<Take> take = ConvertVideo(video, &report);
+  if (!take) return take;
+  std::string facing = std::string(FacingName(report.facing));
+  if (options.facing == "auto") {
+    facing += report.facing_decided ? fmt::format(" (auto: {})", report.facing_cue)
+                                    : " (auto: no clear face evidence, assumed front as the paper does; use --facing)";
+  }
+  std::fprintf(stderr, "vid2rig: %d frames; segmentation: %s; first frame: %d; facing: %s\n", report.frames,
+               report.segmentation_method.c_str(), report.first_frame, facing.c_str());
+  if (!report.background_note.empty()) std::fprintf(stderr, "vid2rig: note: %s\n", report.background_note.c_str());
+  if (report.max_people > 1) {
+    std::fprintf(stderr, "vid2rig: note: %d people in view; following the largest\n", report.max_people);
+  }
+  for (const std::string& warning : report.warnings) std::fprintf(stderr, "vid2rig: warning: %s\n", warning.c_str());
+  return take;
 }
 
 }  // namespace
@@ -73,6 +110,9 @@ Status ConvertOptions::Check() const {
   }
   if (fps < 0 || fps > 1000 || !std::isfinite(fps)) return MakeError(ErrorKind::kUsage, "--fps must be in 0..1000");
   if (metres_per_unit < 0 || !std::isfinite(metres_per_unit)) return MakeError(ErrorKind::kUsage, "--input-scale must be positive");
+  if (smoothing != "butterworth" && smoothing != "oneeuro" && smoothing != "none") {
+    return MakeError(ErrorKind::kUsage, "--smooth must be butterworth, oneeuro or none");
+  }
   if (facing != "auto" && facing != "front" && facing != "back") {
     return MakeError(ErrorKind::kUsage, "--facing must be front, back or auto");
   }
@@ -83,19 +123,8 @@ Status RunConvert(const ConvertOptions& options) {
   if (auto status = options.Check(); !status) return status;
   Expected<std::vector<PlannedOutput>> plan = PlanOutputs(options);
   if (!plan) return std::unexpected(plan.error());
-  if (IsVideoPath(options.input)) {
-    return MakeError(ErrorKind::kInput, fmt::format("{}: video input is not supported by this build yet; "
-                                                    "convert .bvh, .glb, .gltf or joints .json files", options.input));
-  }
-  ImportOptions import_options;
-  import_options.metres_per_unit = options.metres_per_unit;
-  import_options.fix_up_axis = options.fix_up_axis;
-  Expected<Take> take = ImportFile(options.input, import_options);
+  Expected<Take> take = IsMocapPath(options.input) ? ReadMocap(options) : ReadVideo(options);
   if (!take) return std::unexpected(take.error());
-  if (options.to_body_model) {
-    take = RetargetToBodyModel(*take);
-    if (!take) return std::unexpected(WithContext(take.error(), options.input + ": "));
-  }
   if (options.fps > 0) take->animation.fps = options.fps;
   if (take->subject_height_m <= 0) take->subject_height_m = options.subject_height_m;
   if (take->animation.frame_count == 0) {
@@ -133,6 +162,10 @@ void AddConvertCommand(CLI::App& app, int* exit_code) {
       ->check(CLI::IsMember({"front", "back", "auto"}))
       ->capture_default_str();
   cmd->add_option("--background", convert->background_path, "Video: clean background plate image");
+  cmd->add_option("--smooth", convert->smoothing,
+                  "Video: joint-track smoothing: butterworth (zero-lag, offline), oneeuro (streaming) or none")
+      ->check(CLI::IsMember({"butterworth", "oneeuro", "none"}))
+      ->capture_default_str();
   cmd->callback([convert, exit_code] {
     const Status status = RunConvert(*convert);
     if (!status) std::fprintf(stderr, "vid2rig: %s\n", status.error().message.c_str());

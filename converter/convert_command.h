@@ -9,7 +9,7 @@
 namespace vid2rig {
 
 struct ConvertOptions {
-  std::string input;                 // .bvh/.gltf/.glb/.json mocap (video: see the vision issues)
+  std::string input;                 // .bvh/.gltf/.glb/.json mocap, or a video / image sequence / camera:N
   std::vector<std::string> outputs;  // one file per -o; the format comes from each extension
   std::string joints_path;           // --joints: also write the joints file here
   double subject_height_m = 1.75;    // metric scale for video; recorded in the joints file
@@ -21,6 +21,7 @@ struct ConvertOptions {
   std::string blender_path;          // FBX: Blender executable (default: $VID2RIG_BLENDER or PATH)
   std::string facing = "auto";       // video: front | back | auto
   std::string background_path;       // video: clean background plate
+  std::string smoothing = "butterworth";  // video: butterworth | oneeuro | none
 
   Status Check() const;
 };

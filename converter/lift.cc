@@ -1,1 +1,348 @@
-// stub: being written
+#include "converter/lift.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <fmt/format.h>
+#include <glm/geometric.hpp>
+
+#include "skeleton/anthropometry.h"
+
+namespace vid2rig {
+namespace {
+
+using body::kParents;
+constexpr int kJoints = body::kJointCount;
+constexpr double kDegree = M_PI / 180;
+
+double Percentile(std::vector<double> values, double fraction) {
+  if (values.empty()) return 0;
+  const size_t k = std::min(values.size() - 1, static_cast<size_t>(fraction * (values.size() - 1) + 0.5));
+  std::nth_element(values.begin(), values.begin() + k, values.end());
+  return values[k];
+}
+
+double ImageBonePx(const Pose2D& pose, int joint) {
+  const cv::Point2f d = pose.joint_in_image_px[joint] - pose.joint_in_image_px[kParents[joint]];
+  return std::hypot(d.x, d.y);
+}
+
+// A binary choice of depth signs over the frames of one body part: each state gives every bone of the part
+// a sign and every joint of the part a z; the solver picks one state per frame.
+struct SignProblem {
+  int states = 0;
+  std::vector<int> bones;               // joint index of each bone (bone = joint -> parent)
+  std::vector<std::vector<int>> sign;   // [state][bone] +-1
+  std::vector<std::vector<double>> unary;                 // [frame][state]: angle limits and priors
+  std::vector<std::vector<std::vector<double>>> joint_z;  // [frame][state][k]: z of the part's joints
+};
+
+// Second-order Viterbi: the cost of a path is the sum of unary costs, of flip costs (a bone's sign may change
+// only where its |dz| is small) and of the squared z acceleration of the part's joints (so a bone passing
+// through the image plane keeps going instead of bouncing back).
+std::vector<int> SolveSigns(const SignProblem& p, const std::vector<std::array<double, kJoints>>& abs_dz,
+                            const LiftOptions& o) {
+  const int frames = static_cast<int>(p.unary.size());
+  const int n = p.states;
+  if (frames == 0) return {};
+  if (frames == 1) {
+    return {static_cast<int>(std::min_element(p.unary[0].begin(), p.unary[0].end()) - p.unary[0].begin())};
+  }
+  const auto flip_cost = [&](int t, int a, int b) {
+    double cost = 0;
+    for (size_t i = 0; i < p.bones.size(); ++i) {
+      if (p.sign[a][i] == p.sign[b][i]) continue;
+      const int j = p.bones[i];
+      cost += std::min(abs_dz[t - 1][j], abs_dz[t][j]) > o.max_sign_flip_dz_m ? o.hard_flip_cost : 1e-4;
+    }
+    return cost;
+  };
+  const auto acceleration_cost = [&](int t, int c, int a, int b) {
+    double cost = 0;
+    const auto& z0 = p.joint_z[t - 2][c];
+    const auto& z1 = p.joint_z[t - 1][a];
+    const auto& z2 = p.joint_z[t][b];
+    for (size_t k = 0; k < z2.size(); ++k) {
+      const double acc = z2[k] - 2 * z1[k] + z0[k];
+      cost += acc * acc;
+    }
+    return o.acceleration_weight * cost;
+  };
+  // cost[a * n + b]: best path ending with state a at t - 1 and b at t.
+  std::vector<double> cost(n * n), next(n * n);
+  std::vector<std::vector<int>> back(frames, std::vector<int>(n * n, 0));
+  for (int a = 0; a < n; ++a) {
+    for (int b = 0; b < n; ++b) cost[a * n + b] = p.unary[0][a] + p.unary[1][b] + flip_cost(1, a, b);
+  }
+  for (int t = 2; t < frames; ++t) {
+    for (int a = 0; a < n; ++a) {
+      for (int b = 0; b < n; ++b) {
+        double best = std::numeric_limits<double>::infinity();
+        int best_c = 0;
+        for (int c = 0; c < n; ++c) {
+          const double total = cost[c * n + a] + acceleration_cost(t, c, a, b);
+          if (total < best) best = total, best_c = c;
+        }
+        next[a * n + b] = best + p.unary[t][b] + flip_cost(t, a, b);
+        back[t][a * n + b] = best_c;
+      }
+    }
+    std::swap(cost, next);
+  }
+  const int last = static_cast<int>(std::min_element(cost.begin(), cost.end()) - cost.begin());
+  std::vector<int> path(frames);
+  path[frames - 1] = last % n;
+  path[frames - 2] = last / n;
+  for (int t = frames - 1; t >= 2; --t) path[t - 2] = back[t][path[t - 2 + 1] * n + path[t]];
+  return path;
+}
+
+double Angle(const glm::dvec3& a, const glm::dvec3& b) {
+  const double la = glm::length(a), lb = glm::length(b);
+  if (la < 1e-9 || lb < 1e-9) return 0;
+  return std::acos(std::clamp(glm::dot(a, b) / (la * lb), -1.0, 1.0));
+}
+
+// Unit part of `v` perpendicular to the unit vector `axis` (zero if v is along it).
+glm::dvec3 Perpendicular(const glm::dvec3& v, const glm::dvec3& axis) {
+  const glm::dvec3 r = v - glm::dot(v, axis) * axis;
+  const double l = glm::length(r);
+  return l < 1e-9 ? glm::dvec3(0) : r / l;
+}
+
+// Angle-limit cost of a two-bone limb root -> mid -> end, with the body's forward and down directions.
+// Elbow: flexion 0-160 degrees toward the front; knee: 0-130 toward the back; hip: extension <= 15.
+double LimbCost(bool is_leg, const glm::dvec3& root, const glm::dvec3& mid, const glm::dvec3& end,
+                const glm::dvec3& forward, const glm::dvec3& down, const LiftOptions& o) {
+  const glm::dvec3 upper = mid - root, lower = end - mid;
+  const double flexion = Angle(upper, lower);
+  const double ul = glm::length(upper);
+  const glm::dvec3 bend = ul < 1e-9 ? glm::dvec3(0) : Perpendicular(lower, upper / ul);
+  double violation = 0;
+  if (is_leg) {
+    violation += flexion * std::max(0.0, glm::dot(bend, forward));  // knee bending forward
+    violation += std::max(0.0, flexion - 130 * kDegree);
+    const double extension = std::atan2(-glm::dot(upper, forward), glm::dot(upper, down));
+    violation += std::max(0.0, extension - 15 * kDegree);
+  } else {
+    violation += flexion * std::max(0.0, -glm::dot(bend, forward));  // elbow bending backward
+    violation += std::max(0.0, flexion - 160 * kDegree);
+  }
+  return o.angle_limit_weight * violation;
+}
+
+struct Frames {
+  std::vector<std::array<glm::dvec3, kJoints>> xy;  // z still 0
+  std::vector<std::array<double, kJoints>> abs_dz;
+  std::vector<std::array<bool, kJoints>> clamped;
+};
+
+Frames ImageToMetres(const std::vector<Pose2D>& poses, const BodyScale& scale) {
+  Frames f;
+  const double s = scale.pixels_per_metre;
+  for (const Pose2D& pose : poses) {
+    auto& xy = f.xy.emplace_back();
+    for (int j = 0; j < kJoints; ++j) {
+      const cv::Point2f& p = pose.joint_in_image_px[j];
+      xy[j] = glm::dvec3((p.x - scale.origin_u_px) / s, (scale.floor_v_px - p.y) / s, 0);
+    }
+    auto& dz = f.abs_dz.emplace_back();
+    auto& clamped = f.clamped.emplace_back();
+    dz[0] = 0;
+    clamped[0] = false;
+    for (int j = 1; j < kJoints; ++j) {
+      const glm::dvec3 d = xy[j] - xy[kParents[j]];
+      const double d2 = d.x * d.x + d.y * d.y, l2 = scale.bone_length_m[j] * scale.bone_length_m[j];
+      // Flag only a real excess (0.1 mm), not the rounding of a bone lying exactly in the image plane.
+      clamped[j] = std::sqrt(d2) > scale.bone_length_m[j] + 1e-4;
+      dz[j] = d2 >= l2 ? 0 : std::sqrt(l2 - d2);
+    }
+  }
+  return f;
+}
+
+// Torso: states are (lean, shoulder pair, hip pair) bits: bit 0 lean (0 = chest and neck forward of the
+// abdomen), bits 1-2 the left and right shoulder (0 = forward of the chest), bits 3-4 the hips (0 = forward).
+constexpr int kTorsoBones[] = {body::kChest, body::kNeck, body::kLeftShoulder, body::kRightShoulder,
+                               body::kLeftHip, body::kRightHip};
+constexpr int kTorsoStates = 32;
+
+int TorsoSign(int state, int joint) {
+  const auto bit = [state](int b) { return (state >> b) & 1 ? -1 : 1; };
+  switch (joint) {
+    case body::kChest:
+    case body::kNeck: return bit(0);
+    case body::kLeftShoulder: return bit(1);
+    case body::kRightShoulder: return bit(2);
+    case body::kLeftHip: return bit(3);
+    case body::kRightHip: return bit(4);
+    default: return 1;
+  }
+}
+
+// How far the torso points' z (relative to the abdomen) are from those of a rigid torso turned out of the
+// image plane: z = a x + b y fitted by least squares (a = turn about the vertical, b = lean). RMS, metres.
+double RigidityResidual(const std::array<glm::dvec3, kJoints>& xy, const std::array<double, kJoints>& z) {
+  double sxx = 0, sxy = 0, syy = 0, sxz = 0, syz = 0;
+  for (int j : kTorsoBones) {
+    const glm::dvec3 p = xy[j] - xy[body::kAbdomen];
+    sxx += p.x * p.x, sxy += p.x * p.y, syy += p.y * p.y, sxz += p.x * z[j], syz += p.y * z[j];
+  }
+  const double det = sxx * syy - sxy * sxy;
+  if (std::abs(det) < 1e-12) return 0;
+  const double a = (syy * sxz - sxy * syz) / det, b = (sxx * syz - sxy * sxz) / det;
+  double sum = 0;
+  for (int j : kTorsoBones) {
+    const glm::dvec3 p = xy[j] - xy[body::kAbdomen];
+    sum += std::pow(z[j] - a * p.x - b * p.y, 2);
+  }
+  return std::sqrt(sum / std::size(kTorsoBones));
+}
+
+}  // namespace
+
+bool LiftOptions::Check() const {
+  return max_sign_flip_dz_m >= 0 && angle_limit_weight >= 0 && acceleration_weight >= 0 && prior_weight >= 0 && rigidity_weight >= 0 &&
+         hard_flip_cost > 0;
+}
+
+BodyScale EstimateBodyScale(const std::vector<Pose2D>& poses, double subject_height_m, int first_frame) {
+  namespace a = anthropometry;
+  BodyScale scale;
+  if (poses.empty() || subject_height_m <= 0) return scale;
+  first_frame = std::clamp(first_frame, 0, static_cast<int>(poses.size()) - 1);
+  const Pose2D& p0 = poses[first_frame];
+  const double ankle_v = (p0.joint_in_image_px[body::kLeftAnkle].y + p0.joint_in_image_px[body::kRightAnkle].y) / 2;
+  const double figure_px = ankle_v - p0.joint_in_image_px[body::kHead].y;
+  const double s = std::max(1e-6, figure_px / ((a::kHeadCentre - a::kAnkle) * subject_height_m));
+  scale.pixels_per_metre = s;
+  scale.floor_v_px = ankle_v + a::kAnkle * subject_height_m * s;
+  scale.origin_u_px = p0.joint_in_image_px[body::kAbdomen].x;
+  std::array<double, kJoints> length_m{};
+  for (int j = 1; j < kJoints; ++j) {
+    std::vector<double> samples;
+    for (const Pose2D& pose : poses) {
+      if (pose.confidence[j] > 0 && pose.confidence[kParents[j]] > 0) samples.push_back(ImageBonePx(pose, j) / s);
+    }
+    length_m[j] = std::max(ImageBonePx(p0, j) / s, Percentile(samples, 0.95));
+  }
+  // Not symmetrised: real bodies (and mocap skeletons) differ left to right by a few centimetres.
+  scale.bone_length_m = length_m;
+  return scale;
+}
+
+Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, const BodyScale& scale, Facing facing,
+                                          const LiftOptions& options) {
+  if (!options.Check()) return MakeError(ErrorKind::kUsage, "lift: invalid options");
+  if (!(scale.pixels_per_metre > 0)) {
+    return MakeError(ErrorKind::kInput, fmt::format("lift: scale {} pixels per metre is not positive",
+                                                    scale.pixels_per_metre));
+  }
+  if (poses.empty()) return LiftResult{};
+  const Frames f = ImageToMetres(poses, scale);
+  const int frames = static_cast<int>(poses.size());
+  const double forward_z = facing == Facing::kFront ? 1 : -1;
+  std::vector<std::array<glm::dvec3, kJoints>> world = f.xy;
+  const auto place = [&](int t, int joint, int sign) {
+    world[t][joint].z = world[t][kParents[joint]].z + sign * forward_z * f.abs_dz[t][joint];
+  };
+
+  // 1. Torso (abdomen at z = 0).
+  SignProblem torso;
+  torso.states = kTorsoStates;
+  torso.bones.assign(std::begin(kTorsoBones), std::end(kTorsoBones));
+  torso.sign.resize(kTorsoStates);
+  for (int s = 0; s < kTorsoStates; ++s) {
+    for (int j : kTorsoBones) torso.sign[s].push_back(TorsoSign(s, j));
+  }
+  const auto& L = scale.bone_length_m;
+  for (int t = 0; t < frames; ++t) {
+    const auto& dz = f.abs_dz[t];
+    auto& unary = torso.unary.emplace_back(kTorsoStates, 0.0);
+    auto& z = torso.joint_z.emplace_back(kTorsoStates);
+    for (int s = 0; s < kTorsoStates; ++s) {
+      std::array<double, kJoints> torso_z{};
+      for (int j : kTorsoBones) torso_z[j] = torso_z[kParents[j]] + TorsoSign(s, j) * forward_z * dz[j];
+      // Rigid torso (residual in units of 5 cm), and a weak preference for leaning forward over back.
+      unary[s] = options.rigidity_weight * RigidityResidual(f.xy[t], torso_z) / 0.05;
+      if (s & 1) unary[s] += options.prior_weight * dz[body::kChest] / std::max(1e-9, L[body::kChest]);
+      for (int j : kTorsoBones) z[s].push_back(torso_z[j]);
+    }
+  }
+  const std::vector<int> torso_path = SolveSigns(torso, f.abs_dz, options);
+  for (int t = 0; t < frames; ++t) {
+    world[t][body::kAbdomen].z = 0;
+    for (int j : kTorsoBones) place(t, j, TorsoSign(torso_path[t], j));  // parents come first in this list
+  }
+
+  // 2. Head: one bone, leaning forward preferred.
+  SignProblem head;
+  head.states = 2;
+  head.bones = {body::kHead};
+  head.sign = {{1}, {-1}};
+  for (int t = 0; t < frames; ++t) {
+    const double dz = f.abs_dz[t][body::kHead], neck_z = world[t][body::kNeck].z;
+    head.unary.push_back({0.0, options.prior_weight * dz / std::max(1e-9, L[body::kHead])});
+    head.joint_z.push_back({{neck_z + forward_z * dz}, {neck_z - forward_z * dz}});
+  }
+  const std::vector<int> head_path = SolveSigns(head, f.abs_dz, options);
+  for (int t = 0; t < frames; ++t) place(t, body::kHead, head.sign[head_path[t]][0]);
+
+  // 3. Limbs: two-bone chains, four sign cases each, judged by the joint-angle limits in the torso's frame.
+  struct Limb { int root, mid, end; bool is_leg; };
+  constexpr Limb kLimbs[] = {{body::kLeftShoulder, body::kLeftElbow, body::kLeftWrist, false},
+                             {body::kRightShoulder, body::kRightElbow, body::kRightWrist, false},
+                             {body::kLeftHip, body::kLeftKnee, body::kLeftAnkle, true},
+                             {body::kRightHip, body::kRightKnee, body::kRightAnkle, true}};
+  for (const Limb& limb : kLimbs) {
+    SignProblem p;
+    p.states = 4;
+    p.bones = {limb.mid, limb.end};
+    p.sign = {{1, 1}, {-1, 1}, {1, -1}, {-1, -1}};
+    for (int t = 0; t < frames; ++t) {
+      const auto& w = world[t];
+      const int left = limb.is_leg ? body::kLeftHip : body::kLeftShoulder;
+      const int right = limb.is_leg ? body::kRightHip : body::kRightShoulder;
+      const glm::dvec3 up = w[body::kNeck] - w[body::kAbdomen];
+      glm::dvec3 forward = glm::cross(w[left] - w[right], up);
+      const double fl = glm::length(forward);
+      forward = fl < 1e-9 ? glm::dvec3(0, 0, forward_z) : forward / fl;
+      if (forward.z * forward_z < 0) forward = -forward;  // facing decides which way is front
+      const double ul = glm::length(up);
+      const glm::dvec3 down = ul < 1e-9 ? glm::dvec3(0, -1, 0) : -up / ul;
+      auto& unary = p.unary.emplace_back(4, 0.0);
+      auto& z = p.joint_z.emplace_back(4);
+      for (int s = 0; s < 4; ++s) {
+        glm::dvec3 mid = w[limb.mid], end = w[limb.end];
+        mid.z = w[limb.root].z + p.sign[s][0] * forward_z * f.abs_dz[t][limb.mid];
+        end.z = mid.z + p.sign[s][1] * forward_z * f.abs_dz[t][limb.end];
+        unary[s] = LimbCost(limb.is_leg, w[limb.root], mid, end, forward, down, options);
+        z[s] = {mid.z, end.z};
+      }
+    }
+    const std::vector<int> path = SolveSigns(p, f.abs_dz, options);
+    for (int t = 0; t < frames; ++t) {
+      place(t, limb.mid, p.sign[path[t]][0]);
+      place(t, limb.end, p.sign[path[t]][1]);
+    }
+  }
+
+  LiftResult result;
+  result.clamped = f.clamped;
+  result.abs_dz_m = f.abs_dz;
+  for (const auto& w : world) {
+    Pose3D& pose = result.poses.emplace_back();
+    for (int j = 0; j < kJoints; ++j) pose[j] = glm::vec3(w[j]);
+  }
+  return result;
+}
+
+Expected<std::vector<Pose3D>> LiftSequence(const std::vector<Pose2D>& poses, const BodyScale& scale, Facing facing,
+                                           const LiftOptions& options) {
+  auto result = LiftSequenceDetailed(poses, scale, facing, options);
+  if (!result) return std::unexpected(result.error());
+  return std::move(result->poses);
+}
+
+}  // namespace vid2rig

@@ -1,1 +1,298 @@
+#include "converter/lift.h"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
 #include <gtest/gtest.h>
+#include <glm/geometric.hpp>
+#include <glm/gtc/quaternion.hpp>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "skeleton/anthropometry.h"
+
+namespace vid2rig {
+namespace {
+
+constexpr double kHeight = 1.75;
+constexpr double kPixelsPerMetre = 200;
+const cv::Point2f kImageOrigin(320, 460);  // image point of world (0, 0)
+
+glm::quat AxisAngle(double degrees, glm::vec3 axis) {
+  return glm::angleAxis(static_cast<float>(glm::radians(degrees)), axis);
+}
+
+bool IsDescendant(int joint, int ancestor) {
+  for (int j = body::kParents[joint]; j >= 0; j = body::kParents[j]) {
+    if (j == ancestor) return true;
+  }
+  return false;
+}
+
+// Turns everything below `joint` about the joint's position.
+void RotateBelow(Pose3D* pose, int joint, const glm::quat& rotation) {
+  for (int j = 0; j < body::kJointCount; ++j) {
+    if (IsDescendant(j, joint)) (*pose)[j] = (*pose)[joint] + rotation * ((*pose)[j] - (*pose)[joint]);
+  }
+}
+
+Pose3D RestPose() { return body::StandardRestPositions(kHeight); }
+
+// Orthographic camera: u = s x + c, v = -s y + c.
+Pose2D Project(const Pose3D& pose, std::mt19937* rng = nullptr, double noise_px = 0) {
+  std::normal_distribution<float> noise(0, static_cast<float>(noise_px));
+  Pose2D image;
+  for (int j = 0; j < body::kJointCount; ++j) {
+    const float du = rng ? noise(*rng) : 0, dv = rng ? noise(*rng) : 0;
+    image.joint_in_image_px[j] = cv::Point2f(kImageOrigin.x + kPixelsPerMetre * pose[j].x + du,
+                                             kImageOrigin.y - kPixelsPerMetre * pose[j].y + dv);
+    image.confidence[j] = 1;
+  }
+  return image;
+}
+
+// The scale of the rest body, with the world origin where the truth has it.
+BodyScale TruthScale() {
+  const Pose3D rest = RestPose();
+  BodyScale scale;
+  scale.pixels_per_metre = kPixelsPerMetre;
+  scale.origin_u_px = kImageOrigin.x;
+  scale.floor_v_px = kImageOrigin.y;
+  for (int j = 1; j < body::kJointCount; ++j) scale.bone_length_m[j] = glm::distance(rest[j], rest[body::kParents[j]]);
+  return scale;
+}
+
+// Truth relative to its abdomen in z (the lift puts the abdomen at z = 0).
+glm::vec3 TruthRelative(const Pose3D& truth, int joint) {
+  return truth[joint] - glm::vec3(0, 0, truth[body::kAbdomen].z);
+}
+
+Pose3D LiftOne(const Pose3D& truth, Facing facing = Facing::kFront) {
+  auto lifted = LiftSequence({Project(truth)}, TruthScale(), facing, {});
+  EXPECT_TRUE(lifted.has_value());
+  return lifted->front();
+}
+
+TEST(Lift, RecoversDepthOfATiltedForearm) {
+  Pose3D truth = RestPose();
+  RotateBelow(&truth, body::kLeftElbow, AxisAngle(-40, {0, 1, 0}));  // forearm toward the camera (+Z)
+  ASSERT_GT(truth[body::kLeftWrist].z, 0.1f);
+  const Pose3D lifted = LiftOne(truth);
+  EXPECT_NEAR(lifted[body::kLeftWrist].z, truth[body::kLeftWrist].z, 1e-3);
+  for (int j = 0; j < body::kJointCount; ++j) {
+    for (int axis = 0; axis < 3; ++axis) EXPECT_NEAR(lifted[j][axis], TruthRelative(truth, j)[axis], 1e-3) << j;
+  }
+}
+
+TEST(Lift, BentKneePutsTheAnkleBehindAndBentElbowPutsTheWristInFront) {
+  Pose3D truth = RestPose();
+  RotateBelow(&truth, body::kLeftKnee, AxisAngle(60, {1, 0, 0}));  // shank backward (-Z)
+  RotateBelow(&truth, body::kRightShoulder, AxisAngle(90, {0, 0, 1}));  // right arm hanging down
+  RotateBelow(&truth, body::kRightElbow, AxisAngle(-90, {1, 0, 0}));  // forearm forward (+Z)
+  ASSERT_LT(truth[body::kLeftAnkle].z, -0.1f);
+  ASSERT_GT(truth[body::kRightWrist].z, 0.1f);
+  const Pose3D lifted = LiftOne(truth);
+  EXPECT_LT(lifted[body::kLeftAnkle].z, lifted[body::kLeftKnee].z - 0.1f);
+  EXPECT_NEAR(lifted[body::kLeftAnkle].z, truth[body::kLeftAnkle].z, 1e-3);
+  EXPECT_GT(lifted[body::kRightWrist].z, lifted[body::kRightElbow].z + 0.1f);
+  EXPECT_NEAR(lifted[body::kRightWrist].z, truth[body::kRightWrist].z, 1e-3);
+}
+
+TEST(Lift, FacingAwayTurnsForward) {
+  Pose3D truth = RestPose();
+  RotateBelow(&truth, body::kLeftKnee, AxisAngle(60, {1, 0, 0}));
+  RotateBelow(&truth, body::kRightKnee, AxisAngle(30, {1, 0, 0}));
+  // The same body turned to face -Z: x -> -x, z -> -z, so its knees now bend toward the camera.
+  for (glm::vec3& p : truth) p = glm::vec3(-p.x, p.y, -p.z);
+  const Pose3D lifted = LiftOne(truth, Facing::kBack);
+  EXPECT_GT(lifted[body::kLeftAnkle].z, lifted[body::kLeftKnee].z + 0.1f);
+  EXPECT_NEAR(lifted[body::kLeftAnkle].z, truth[body::kLeftAnkle].z, 1e-3);
+  EXPECT_NEAR(lifted[body::kRightAnkle].z, truth[body::kRightAnkle].z, 1e-3);
+}
+
+TEST(Lift, BoneLongerThanItsLengthGivesZeroDepthAndAFlag) {
+  const Pose3D truth = RestPose();
+  BodyScale scale = TruthScale();
+  scale.bone_length_m[body::kLeftWrist] *= 0.95;  // the image forearm is now 5 % too long
+  auto result = LiftSequenceDetailed({Project(truth)}, scale, Facing::kFront, {});
+  ASSERT_TRUE(result.has_value());
+  EXPECT_TRUE(result->clamped[0][body::kLeftWrist]);
+  EXPECT_FALSE(result->clamped[0][body::kRightWrist]);
+  EXPECT_EQ(result->abs_dz_m[0][body::kLeftWrist], 0);
+  const Pose3D& lifted = result->poses[0];
+  EXPECT_FALSE(std::isnan(lifted[body::kLeftWrist].z));
+  EXPECT_NEAR(lifted[body::kLeftWrist].z, lifted[body::kLeftElbow].z, 1e-6);
+}
+
+TEST(Lift, RejectsABadScale) {
+  BodyScale scale = TruthScale();
+  scale.pixels_per_metre = 0;
+  EXPECT_FALSE(LiftSequence({Project(RestPose())}, scale, Facing::kFront, {}).has_value());
+}
+
+// A straight-ish left arm swinging forward and back through the image plane (walking), while the right
+// forearm stays near the image plane (noisy |dz|) and then flexes forward; 0.5 px image noise.
+std::vector<Pose3D> SwingSequence(int frames) {
+  std::vector<Pose3D> truth;
+  for (int f = 0; f < frames; ++f) {
+    const double swing = 35 * std::sin(2 * M_PI * f / 30.0);
+    Pose3D pose = RestPose();
+    RotateBelow(&pose, body::kLeftShoulder, AxisAngle(-swing, {1, 0, 0}) * AxisAngle(-90, {0, 0, 1}));
+    RotateBelow(&pose, body::kLeftElbow, AxisAngle(-20, {1, 0, 0}));  // elbow a little bent, forward
+    RotateBelow(&pose, body::kRightShoulder, AxisAngle(90, {0, 0, 1}));
+    const double flexion = f < frames / 2 ? 0 : 80.0 * (f - frames / 2) / (frames / 2);
+    RotateBelow(&pose, body::kRightElbow, AxisAngle(-flexion, {1, 0, 0}));
+    truth.push_back(pose);
+  }
+  return truth;
+}
+
+TEST(Lift, SignsFollowASwingThroughTheImagePlaneAndIgnoreNoiseNearIt) {
+  const std::vector<Pose3D> truth = SwingSequence(60);
+  std::mt19937 rng(7);
+  std::vector<Pose2D> image;
+  for (const Pose3D& pose : truth) image.push_back(Project(pose, &rng, 0.5));
+  auto result = LiftSequenceDetailed(image, TruthScale(), Facing::kFront, {});
+  ASSERT_TRUE(result.has_value());
+  int checked = 0, wrong = 0;
+  for (size_t f = 0; f < truth.size(); ++f) {
+    const Pose3D& lifted = result->poses[f];
+    EXPECT_EQ(lifted[body::kAbdomen].z, 0);
+    for (int j : {body::kLeftElbow, body::kLeftWrist, body::kRightWrist}) {
+      const double true_dz = truth[f][j].z - truth[f][body::kParents[j]].z;
+      const double lifted_dz = lifted[j].z - lifted[body::kParents[j]].z;
+      if (getenv("LIFT_DEBUG")) std::printf("f %zu j %d true %.3f lifted %.3f  |dz| %.3f\n", f, j, true_dz, lifted_dz, result->abs_dz_m[f][j]);
+      // Near the image plane 0.5 px of noise is worth up to ~5 cm of |dz| per bone (d/dd sqrt(L^2 - d^2)).
+      EXPECT_NEAR(lifted[j].z, TruthRelative(truth[f], j).z, 0.12) << "frame " << f << " joint " << j;
+      if (std::abs(true_dz) < 0.06) continue;
+      ++checked;
+      if (true_dz * lifted_dz < 0) ++wrong;
+    }
+  }
+  EXPECT_GT(checked, 60);
+  EXPECT_EQ(wrong, 0);
+}
+
+TEST(Lift, EstimatesScaleAndBonesRobustly) {
+  Pose3D rest = RestPose();
+  std::vector<Pose2D> image(40, Project(rest));
+  Pose3D bent = rest;
+  RotateBelow(&bent, body::kLeftElbow, AxisAngle(-60, {0, 1, 0}));
+  image[0] = Project(bent);  // the first frame's forearm is foreshortened: later frames raise it
+  Pose2D outlier = Project(rest);
+  outlier.joint_in_image_px[body::kRightAnkle].y += 40;  // one bad frame must not inflate the shank
+  image[20] = outlier;
+  const BodyScale scale = EstimateBodyScale(image, kHeight, 0);
+  EXPECT_NEAR(scale.pixels_per_metre, kPixelsPerMetre, 0.5);
+  EXPECT_NEAR(scale.floor_v_px, kImageOrigin.y, 0.5);
+  EXPECT_NEAR(scale.origin_u_px, kImageOrigin.x, 1e-3);
+  const BodyScale truth = TruthScale();
+  for (int j = 1; j < body::kJointCount; ++j) EXPECT_NEAR(scale.bone_length_m[j], truth.bone_length_m[j], 5e-3) << j;
+}
+
+// ---- Check on a shared clip: lift the truth's 2D and compare with its 3D (skips without ../shared). ----
+
+// Mean distance after the best similarity transform of `lifted` onto `truth` (Umeyama).
+double ProcrustesError(const Pose3D& lifted, const Pose3D& truth) {
+  cv::Vec3d mean_a(0, 0, 0), mean_b(0, 0, 0);
+  const int n = body::kJointCount;
+  for (int j = 0; j < n; ++j) {
+    mean_a += cv::Vec3d(lifted[j].x, lifted[j].y, lifted[j].z) / n;
+    mean_b += cv::Vec3d(truth[j].x, truth[j].y, truth[j].z) / n;
+  }
+  cv::Matx33d covariance = cv::Matx33d::zeros();
+  double variance = 0;
+  for (int j = 0; j < n; ++j) {
+    const cv::Vec3d a = cv::Vec3d(lifted[j].x, lifted[j].y, lifted[j].z) - mean_a;
+    const cv::Vec3d b = cv::Vec3d(truth[j].x, truth[j].y, truth[j].z) - mean_b;
+    covariance += b * a.t();
+    variance += a.dot(a);
+  }
+  cv::Matx33d u, vt;
+  cv::Matx31d w;
+  cv::SVD::compute(covariance, w, u, vt);
+  cv::Matx33d d = cv::Matx33d::eye();
+  if (cv::determinant(u * vt) < 0) d(2, 2) = -1;
+  const cv::Matx33d rotation = u * d * vt;
+  const double scale = (w(0) * d(0, 0) + w(1) * d(1, 1) + w(2) * d(2, 2)) / variance;
+  double error = 0;
+  for (int j = 0; j < n; ++j) {
+    const cv::Vec3d a = cv::Vec3d(lifted[j].x, lifted[j].y, lifted[j].z) - mean_a;
+    const cv::Vec3d b = cv::Vec3d(truth[j].x, truth[j].y, truth[j].z) - mean_b;
+    error += cv::norm(scale * (rotation * a) - b) / n;
+  }
+  return error;
+}
+
+TEST(Lift, SharedClipsFromTruth2D) {
+  const std::filesystem::path dir = std::filesystem::path(VID2RIG_SHARED_DIR) / "data" / "synthetic";
+  if (!std::filesystem::exists(dir / "dribble.truth.json")) GTEST_SKIP() << "../shared absent: no synthetic clips";
+  for (const char* name : {"dribble", "byebye", "jump", "walk-across"}) {
+    std::ifstream in(dir / (std::string(name) + ".truth.json"));
+    if (!in) continue;
+    const nlohmann::json truth = nlohmann::json::parse(in);
+    if (truth.value("camera", "") != "ortho") continue;
+    std::vector<Pose2D> image;
+    std::vector<Pose3D> world;
+    for (const auto& frame : truth["frames"]) {
+      Pose2D& p = image.emplace_back();
+      Pose3D& w = world.emplace_back();
+      for (int j = 0; j < body::kJointCount; ++j) {
+        p.joint_in_image_px[j] = cv::Point2f(frame["2d"][j][0].get<float>(), frame["2d"][j][1].get<float>());
+        p.confidence[j] = 1;
+        w[j] = glm::vec3(frame["3d"][j][0].get<float>(), frame["3d"][j][1].get<float>(), frame["3d"][j][2].get<float>());
+      }
+    }
+    const BodyScale scale = EstimateBodyScale(image, truth["subject_height_m"].get<double>(), 0);
+    auto lifted = LiftSequence(image, scale, Facing::kFront, {});
+    ASSERT_TRUE(lifted.has_value());
+    // Also the sign-blind baseline (the paper's |dz|) to show what the sign rules buy.
+    auto detailed = LiftSequenceDetailed(image, scale, Facing::kFront, {});
+    double pa = 0, z_error = 0, mpjpe = 0, pa_flat = 0, pa_unsigned = 0;
+    for (size_t f = 0; f < world.size(); ++f) {
+      pa += ProcrustesError((*lifted)[f], world[f]) / world.size();
+      Pose3D flat = (*lifted)[f], unsigned_dz = flat;
+      for (int j = 0; j < body::kJointCount; ++j) {
+        flat[j].z = 0;
+        if (j > 0) {
+          unsigned_dz[j].z = unsigned_dz[body::kParents[j]].z + static_cast<float>(detailed->abs_dz_m[f][j]);
+        }
+      }
+      pa_flat += ProcrustesError(flat, world[f]) / world.size();
+      pa_unsigned += ProcrustesError(unsigned_dz, world[f]) / world.size();
+      const glm::vec3 hips_lifted = ((*lifted)[f][body::kLeftHip] + (*lifted)[f][body::kRightHip]) * 0.5f;
+      const glm::vec3 hips_truth = (world[f][body::kLeftHip] + world[f][body::kRightHip]) * 0.5f;
+      for (int j = 0; j < body::kJointCount; ++j) {
+        const glm::vec3 e = ((*lifted)[f][j] - hips_lifted) - (world[f][j] - hips_truth);
+        mpjpe += glm::length(e) / (world.size() * body::kJointCount);
+        z_error += std::abs(e.z) / (world.size() * body::kJointCount);
+      }
+    }
+    std::printf("[ lift %-11s ] frames %zu  s %.2f (truth %.2f)  MPJPE %.1f mm  PA-MPJPE %.1f mm  |z err| %.1f mm"
+                "  (PA-MPJPE with z = 0: %.1f mm, with unsigned dz: %.1f mm)\n",
+                name, world.size(), scale.pixels_per_metre, truth["pixels_per_metre"].get<double>(), mpjpe * 1e3,
+                pa * 1e3, z_error * 1e3, pa_flat * 1e3, pa_unsigned * 1e3);
+    if (getenv("LIFT_DEBUG")) {
+      for (int j = 1; j < body::kJointCount; ++j) {
+        double true_l = 0, abs_err = 0;
+        int sign_checked = 0, sign_wrong = 0;
+        for (size_t f = 0; f < world.size(); ++f) {
+          const glm::vec3 bone = world[f][j] - world[f][body::kParents[j]];
+          true_l += glm::length(bone) / world.size();
+          abs_err += std::abs(std::abs(bone.z) - detailed->abs_dz_m[f][j]) / world.size();
+          const double lifted_dz = (*lifted)[f][j].z - (*lifted)[f][body::kParents[j]].z;
+          if (std::abs(bone.z) > 0.05) ++sign_checked, sign_wrong += bone.z * lifted_dz < 0;
+        }
+        std::printf("   %-15s L %.3f (truth %.3f)  ||dz| err| %.3f  wrong sign %d / %d\n", std::string(body::kFileNames[j]).c_str(),
+                    scale.bone_length_m[j], true_l, abs_err, sign_wrong, sign_checked);
+      }
+    }
+    // walk-across is seen from the side, where facing front is not true: reported, not checked.
+    if (std::string(name) != "walk-across") EXPECT_LT(pa, 0.12) << name;
+  }
+}
+
+}  // namespace
+}  // namespace vid2rig

@@ -1,6 +1,145 @@
-// stub: `vid2rig synth` is being written (issue 5).
+// `vid2rig synth MOCAP -o CLIP.mp4 --truth CLIP.truth.json`: renders mocap as a monocular test video.
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+
+#include <fmt/format.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
 #include "converter/commands.h"
+#include "converter/synth.h"
+#include "exporters/registry.h"
 
 namespace vid2rig {
-void AddSynthCommand(CLI::App&, int*) {}
+namespace fs = std::filesystem;
+
+namespace {
+
+struct SynthCommandOptions {
+  std::string mocap_path;
+  std::string video_path;
+  std::string truth_path;  // empty: beside the video, NAME.truth.json
+  std::string camera = "ortho";
+  std::string size = "640x480";
+  std::string background_image_path;
+  std::string background_plate_path;
+  SynthOptions synth;
+};
+
+Status ParseSize(const std::string& text, SynthOptions* options) {
+  int w = 0, h = 0;
+  char x = 0, extra = 0;
+  if (std::sscanf(text.c_str(), "%d%c%d%c", &w, &x, &h, &extra) != 3 || (x != 'x' && x != 'X')) {
+    return MakeError(ErrorKind::kUsage, fmt::format("--size '{}' is not WIDTHxHEIGHT (e.g. 640x480)", text));
+  }
+  options->width_px = w;
+  options->height_px = h;
+  return {};
+}
+
+Expected<cv::VideoWriter> OpenVideo(const fs::path& path, const SynthOptions& options) {
+  std::string extension = path.extension().string();
+  for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  // H.264 where OpenCV's FFmpeg has it (sharper texture at the same size), else MPEG-4 part 2.
+  std::vector<int> fourccs;
+  if (extension == ".mp4" || extension == ".m4v" || extension == ".mov") {
+    fourccs = {cv::VideoWriter::fourcc('a', 'v', 'c', '1'), cv::VideoWriter::fourcc('m', 'p', '4', 'v')};
+  }
+  if (extension == ".avi") fourccs = {cv::VideoWriter::fourcc('M', 'J', 'P', 'G')};
+  if (fourccs.empty()) return MakeError(ErrorKind::kUsage, fmt::format("{}: the video must be .mp4, .mov or .avi", path.string()));
+  cv::VideoWriter writer;
+  for (int fourcc : fourccs) {
+    if (writer.open(path.string(), fourcc, options.fps, cv::Size(options.width_px, options.height_px))) break;
+  }
+  if (!writer.isOpened()) return MakeError(ErrorKind::kOutput, fmt::format("cannot write video {}", path.string()));
+  if (fourccs.size() == 1) writer.set(cv::VIDEOWRITER_PROP_QUALITY, 95);
+  return writer;
+}
+
+Expected<cv::Mat> LoadBackground(const std::string& path, const SynthOptions& options) {
+  if (path.empty()) return MakeRoomBackground(options);
+  cv::Mat image = cv::imread(path, cv::IMREAD_COLOR);
+  if (image.empty()) return MakeError(ErrorKind::kInput, fmt::format("{}: cannot read the background image", path));
+  cv::resize(image, image, cv::Size(options.width_px, options.height_px), 0, 0, cv::INTER_AREA);
+  return image;
+}
+
+Status RunSynth(SynthCommandOptions& command) {
+  SynthOptions& options = command.synth;
+  if (auto status = ParseSize(command.size, &options); !status) return status;
+  options.camera = command.camera == "perspective" || command.camera == "persp" ? SynthCameraKind::kPerspective
+                                                                                : SynthCameraKind::kOrtho;
+  if (auto status = options.Check(); !status) return status;
+  const fs::path video_path(command.video_path);
+  const fs::path truth_path = command.truth_path.empty()
+                                  ? fs::path(video_path).replace_extension(".truth.json")
+                                  : fs::path(command.truth_path);
+
+  Expected<Take> mocap = ImportFile(command.mocap_path, ImportOptions{});
+  if (!mocap) return std::unexpected(mocap.error());
+  Expected<Take> take = MakeSynthTake(*mocap, options);
+  if (!take) return std::unexpected(WithContext(take.error(), command.mocap_path + ": "));
+  Expected<cv::Mat> background = LoadBackground(command.background_image_path, options);
+  if (!background) return std::unexpected(background.error());
+
+  const SynthRenderer renderer(options, *background);
+  if (!command.background_plate_path.empty() && !cv::imwrite(command.background_plate_path, renderer.BackgroundPlate())) {
+    return MakeError(ErrorKind::kOutput, fmt::format("cannot write the background plate {}", command.background_plate_path));
+  }
+  Expected<cv::VideoWriter> video = OpenVideo(video_path, options);
+  if (!video) return std::unexpected(video.error());
+  SynthTruth truth = MakeSynthTruthHeader(options, renderer.camera());
+  const Status rendered = RenderSynthTake(*take, renderer, [&](const SynthFrame& frame) -> Status {
+    video->write(frame.image_bgr);
+    truth.joints_in_image_px.push_back(frame.joints_in_image_px);
+    truth.joints_in_world_m.push_back(frame.joints_in_world_m);
+    return {};
+  });
+  video->release();
+  if (!rendered) return rendered;
+
+  std::ofstream out(truth_path);
+  if (!out) return MakeError(ErrorKind::kOutput, fmt::format("cannot write {}", truth_path.string()));
+  if (auto status = WriteSynthTruth(truth, out); !status) return std::unexpected(WithContext(status.error(), truth_path.string() + ": "));
+  out.close();
+  if (!out) return MakeError(ErrorKind::kOutput, fmt::format("cannot write {}", truth_path.string()));
+  std::printf("%s: %zu frames %dx%d at %g fps (%d start, %d blend); truth %s\n", video_path.string().c_str(),
+              truth.joints_in_world_m.size(), options.width_px, options.height_px, options.fps, options.hold_frames,
+              options.blend_frames, truth_path.string().c_str());
+  return {};
+}
+
+}  // namespace
+
+void AddSynthCommand(CLI::App& app, int* exit_code) {
+  auto command = std::make_shared<SynthCommandOptions>();
+  SynthOptions& o = command->synth;
+  CLI::App* cmd = app.add_subcommand("synth", "Render a mocap file (.bvh .glb .gltf) as a monocular video with ground truth");
+  cmd->add_option("MOCAP", command->mocap_path, "Mocap of a known rig (CMU, Mixamo, Bandai, iClone, body model)")->required();
+  cmd->add_option("-o,--output", command->video_path, "Video to write (.mp4 or .avi)")->required();
+  cmd->add_option("--truth", command->truth_path, "Ground-truth JSON to write (default: beside the video, .truth.json)");
+  cmd->add_option("--camera", command->camera, "Camera model")->check(CLI::IsMember({"ortho", "perspective", "persp"}))->capture_default_str();
+  cmd->add_option("--distance", o.distance_m, "Perspective: camera distance, metres")->capture_default_str();
+  cmd->add_option("--yaw", o.yaw_deg, "Camera turned round the subject, degrees (0 = from the front)")->capture_default_str();
+  cmd->add_option("--size", command->size, "Video size WIDTHxHEIGHT")->capture_default_str();
+  cmd->add_option("--noise", o.noise_sigma, "Sensor noise, std in 8-bit levels")->capture_default_str();
+  cmd->add_option("--arm-angle", o.arm_angle_deg, "Start pose: arms from the body, degrees (10 hanging, 90 T-pose)")->capture_default_str();
+  cmd->add_option("--hold", o.hold_frames, "Frames of the symmetric standing start pose")->capture_default_str();
+  cmd->add_option("--blend", o.blend_frames, "Frames blending the start pose into the mocap")->capture_default_str();
+  cmd->add_option("--fps", o.fps, "Output frame rate (the mocap is resampled)")->capture_default_str();
+  cmd->add_option("--frames", o.max_frames, "Write at most this many frames (0 = all)")->capture_default_str();
+  cmd->add_option("--seed", o.seed, "Seed of textures, room and noise")->capture_default_str();
+  cmd->add_option("--subject-height", o.subject_height_m, "The figure's standing height, metres")->capture_default_str();
+  cmd->add_option("--background-image", command->background_image_path, "Use this image as the static background");
+  cmd->add_option("--background-plate", command->background_plate_path, "Also write the empty scene (with noise) here, e.g. PLATE.png");
+  cmd->callback([command, exit_code] {
+    const Status status = RunSynth(*command);
+    if (!status) std::fprintf(stderr, "vid2rig: %s\n", status.error().message.c_str());
+    *exit_code = status ? 0 : ExitCode(status.error().kind);
+  });
+}
+
 }  // namespace vid2rig

@@ -1,1 +1,329 @@
-// stub: being written
+#include "converter/tracker.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include "skeleton/anthropometry.h"
+
+namespace vid2rig {
+namespace {
+
+using body::kParents;
+constexpr int kJoints = body::kJointCount;
+
+float Length(cv::Point2f v) { return std::hypot(v.x, v.y); }
+
+// Extremities and the joint the limb direction is measured from.
+struct Extremity { int joint, parent; };
+constexpr Extremity kExtremities[] = {{body::kHead, body::kNeck},
+                                      {body::kLeftWrist, body::kLeftElbow},
+                                      {body::kRightWrist, body::kRightElbow},
+                                      {body::kLeftAnkle, body::kLeftKnee},
+                                      {body::kRightAnkle, body::kRightKnee}};
+
+// Bones between tracked joints, parents before children.
+constexpr int kLimitedBones[] = {body::kHead,      body::kLeftElbow,  body::kLeftWrist, body::kRightElbow,
+                                 body::kRightWrist, body::kLeftKnee,  body::kLeftAnkle, body::kRightKnee,
+                                 body::kRightAnkle};
+
+// Zero-mean normalised cross-correlation of two equal-size CV_8U patches; `texture` gets the smaller std.
+double Ncc(const cv::Mat& a, const cv::Mat& b, double* texture) {
+  cv::Scalar mean_a, std_a, mean_b, std_b;
+  cv::meanStdDev(a, mean_a, std_a);
+  cv::meanStdDev(b, mean_b, std_b);
+  *texture = std::min(std_a[0], std_b[0]);
+  if (*texture < 1e-6) return 0;
+  cv::Mat fa, fb;
+  a.convertTo(fa, CV_64F, 1, -mean_a[0]);
+  b.convertTo(fb, CV_64F, 1, -mean_b[0]);
+  return fa.dot(fb) / (a.total() * std_a[0] * std_b[0]);
+}
+
+bool InsideImage(cv::Point2f p, const cv::Size& size) {
+  return p.x >= 0 && p.y >= 0 && p.x <= size.width - 1 && p.y <= size.height - 1;
+}
+
+// Moves a point outside the silhouette to the nearest silhouette pixel within `radius`; true if moved.
+bool PullInside(const cv::Mat& mask, int radius, cv::Point2f* p) {
+  if (mask.empty()) return false;
+  const cv::Point pixel(std::clamp(cvRound(p->x), 0, mask.cols - 1), std::clamp(cvRound(p->y), 0, mask.rows - 1));
+  if (mask.at<uchar>(pixel) != 0) return false;
+  const cv::Rect roi = cv::Rect(pixel.x - radius, pixel.y - radius, 2 * radius + 1, 2 * radius + 1) &
+                       cv::Rect(0, 0, mask.cols, mask.rows);
+  std::vector<cv::Point> inside;
+  cv::findNonZero(mask(roi), inside);
+  if (inside.empty()) return false;
+  double best = 1e30;
+  cv::Point2f nearest;
+  for (const cv::Point& q : inside) {
+    const cv::Point2f candidate(q.x + roi.x, q.y + roi.y);
+    const double d = Length(candidate - *p);
+    if (d < best) best = d, nearest = candidate;
+  }
+  *p = nearest;
+  return true;
+}
+
+std::vector<cv::Point> SilhouetteContour(const cv::Mat& mask) {
+  std::vector<cv::Point> all;
+  if (mask.empty()) return all;
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(mask.clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  for (const auto& c : contours) all.insert(all.end(), c.begin(), c.end());
+  return all;
+}
+
+}  // namespace
+
+bool TrackerOptions::Check() const {
+  return window_px >= 5 && window_px % 2 == 1 && pyramid_levels >= 0 && max_iterations > 0 && epsilon > 0 &&
+         max_forward_backward_px > 0 && normalise_sigma_px >= 0 && normalise_std_floor > 0 &&
+         reacquire_ncc <= 1 && search_radius_px >= 0 && lost_velocity_decay >= 0 && lost_velocity_decay <= 1 &&
+         lost_confidence_factor >= 0 && lost_confidence_factor <= 1 && mask_search_px >= 0 && bone_slack >= 0 &&
+         extremity_slack >= 0 && extremity_cone_cos < 1;
+}
+
+void DeriveTorsoJoints(Pose2D* pose) {
+  namespace a = anthropometry;
+  auto& p = pose->joint_in_image_px;
+  auto& c = pose->confidence;
+  const cv::Point2f shoulders = (p[body::kLeftShoulder] + p[body::kRightShoulder]) * 0.5f;
+  const cv::Point2f hips = (p[body::kLeftHip] + p[body::kRightHip]) * 0.5f;
+  const auto at = [&](double height) {
+    const float t = static_cast<float>((a::kShoulder - height) / (a::kShoulder - a::kHip));
+    return shoulders + (hips - shoulders) * t;
+  };
+  p[body::kChest] = at(a::kChest);
+  p[body::kAbdomen] = at(a::kAbdomen);
+  const float confidence = std::min({c[body::kLeftShoulder], c[body::kRightShoulder], c[body::kLeftHip], c[body::kRightHip]});
+  c[body::kChest] = c[body::kAbdomen] = confidence;
+}
+
+bool SilhouetteTip(const std::vector<cv::Point>& contour, cv::Point2f from_px, cv::Point2f direction,
+                   double cone_cos, double max_distance_px, cv::Point2f* tip_px) {
+  const float dl = Length(direction);
+  if (dl < 1e-6f) return false;
+  const cv::Point2f unit = direction / dl;
+  double best = -1;
+  for (const cv::Point& q : contour) {
+    const cv::Point2f v = cv::Point2f(q) - from_px;
+    const double d = Length(v);
+    if (d < 1 || d > max_distance_px || v.dot(unit) < cone_cos * d || d <= best) continue;
+    best = d;
+    *tip_px = cv::Point2f(q);
+  }
+  return best > 0;
+}
+
+JointTracker::JointTracker(const TrackerOptions& options, const std::array<float, kJoints>& image_bone_max_px)
+    : options_(options), image_bone_max_px_(image_bone_max_px) {
+  namespace a = anthropometry;
+  // The figure's height in pixels from the limb bounds, for the end lengths (joint -> silhouette tip).
+  double sum = 0;
+  int count = 0;
+  const std::pair<int, double> limbs[] = {{body::kLeftElbow, a::kUpperArm}, {body::kRightElbow, a::kUpperArm},
+                                          {body::kLeftWrist, a::kForearm},  {body::kRightWrist, a::kForearm},
+                                          {body::kLeftKnee, a::kThigh},     {body::kRightKnee, a::kThigh},
+                                          {body::kLeftAnkle, a::kShank},    {body::kRightAnkle, a::kShank}};
+  for (const auto& [joint, fraction] : limbs) {
+    if (image_bone_max_px[joint] > 0) sum += image_bone_max_px[joint] / fraction, ++count;
+  }
+  const double height_px = count ? sum / count : 0;
+  end_length_px_[body::kHead] = static_cast<float>((a::kHeadTop - a::kHeadCentre) * height_px);
+  end_length_px_[body::kLeftWrist] = end_length_px_[body::kRightWrist] = static_cast<float>(a::kHand * height_px);
+  end_length_px_[body::kLeftAnkle] = end_length_px_[body::kRightAnkle] =
+      static_cast<float>(std::hypot(a::kAnkle, 0.75 * a::kFootLength) * height_px);  // ankle to toe
+}
+
+cv::Mat JointTracker::Prepare(const cv::Mat& gray) const {
+  cv::Mat g;
+  if (gray.channels() == 3) {
+    cv::cvtColor(gray, g, cv::COLOR_BGR2GRAY);
+  } else {
+    g = gray;
+  }
+  if (g.depth() != CV_8U) g.convertTo(g, CV_8U);
+  if (options_.normalise_sigma_px <= 0) return g;
+  // (I - local mean) / local std: a brightness gain or offset over the neighbourhood cancels out.
+  cv::Mat f, mean, mean_sq;
+  g.convertTo(f, CV_32F);
+  cv::GaussianBlur(f, mean, cv::Size(), options_.normalise_sigma_px);
+  cv::GaussianBlur(f.mul(f), mean_sq, cv::Size(), options_.normalise_sigma_px);
+  cv::Mat variance = cv::max(mean_sq - mean.mul(mean), 0) + options_.normalise_std_floor * options_.normalise_std_floor;
+  cv::Mat std_dev;
+  cv::sqrt(variance, std_dev);
+  cv::Mat normalised = (f - mean) / std_dev;
+  cv::Mat out;
+  normalised.convertTo(out, CV_8U, 32, 128);
+  return out;
+}
+
+std::vector<cv::Mat> JointTracker::Pyramid(const cv::Mat& image) const {
+  std::vector<cv::Mat> pyramid;
+  cv::buildOpticalFlowPyramid(image, pyramid, cv::Size(options_.window_px, options_.window_px),
+                              options_.pyramid_levels, true);
+  return pyramid;
+}
+
+void JointTracker::StoreTemplates(const cv::Mat& image, const Pose2D& pose, bool all) {
+  const cv::Size window(options_.window_px, options_.window_px);
+  for (int j : body::kTrackedJoints) {
+    if (all || !lost_[j]) cv::getRectSubPix(image, window, pose.joint_in_image_px[j], template_[j]);
+  }
+}
+
+void JointTracker::Start(const cv::Mat& gray, const Pose2D& pose, const cv::Mat& mask) {
+  (void)mask;  // the first-frame joints were placed on the silhouette already
+  previous_image_ = Prepare(gray);
+  previous_pyramid_ = Pyramid(previous_image_);
+  previous_pose_ = pose;
+  for (int j = 0; j < kJoints; ++j) start_confidence_[j] = std::max(pose.confidence[j], 0.5f);
+  velocity_px_.fill(cv::Point2f(0, 0));
+  lost_.fill(false);
+  StoreTemplates(previous_image_, pose, true);
+}
+
+bool JointTracker::Reacquire(int joint, const cv::Mat& image, cv::Point2f centre, cv::Point2f* found) const {
+  const cv::Mat& patch = template_[joint];
+  if (patch.empty()) return false;
+  cv::Scalar mean, std_dev;
+  cv::meanStdDev(patch, mean, std_dev);
+  if (std_dev[0] < options_.min_texture_std) return false;
+  const int half = options_.window_px / 2, r = options_.search_radius_px;
+  const cv::Rect roi = cv::Rect(cvRound(centre.x) - r - half, cvRound(centre.y) - r - half, 2 * (r + half) + 1,
+                                2 * (r + half) + 1) &
+                       cv::Rect(0, 0, image.cols, image.rows);
+  if (roi.width <= patch.cols || roi.height <= patch.rows) return false;
+  cv::Mat score;
+  cv::matchTemplate(image(roi), patch, score, cv::TM_CCOEFF_NORMED);
+  double best;
+  cv::Point at;
+  cv::minMaxLoc(score, nullptr, &best, nullptr, &at);
+  if (best < options_.reacquire_ncc) return false;
+  // Sub-pixel peak by a parabola through the neighbours on each axis.
+  const auto refine = [&](int x, int y, int dx, int dy) {
+    if (x - dx < 0 || y - dy < 0 || x + dx >= score.cols || y + dy >= score.rows) return 0.0;
+    const double l = score.at<float>(y - dy, x - dx), c = score.at<float>(y, x), h = score.at<float>(y + dy, x + dx);
+    const double denominator = l - 2 * c + h;
+    return std::abs(denominator) < 1e-9 ? 0.0 : std::clamp(0.5 * (l - h) / denominator, -0.5, 0.5);
+  };
+  *found = cv::Point2f(static_cast<float>(roi.x + at.x + half + refine(at.x, at.y, 1, 0)),
+                       static_cast<float>(roi.y + at.y + half + refine(at.x, at.y, 0, 1)));
+  return true;
+}
+
+void JointTracker::ApplyBoneLimits(Pose2D* pose) {
+  auto& p = pose->joint_in_image_px;
+  for (int pass = 0; pass < 2; ++pass) {
+    for (int child : kLimitedBones) {
+      const int parent = kParents[child];
+      const float limit = image_bone_max_px_[child] * static_cast<float>(1 + options_.bone_slack);
+      const cv::Point2f bone = p[child] - p[parent];
+      const float length = Length(bone);
+      if (limit <= 0 || length <= limit) continue;
+      // Move the end that is less trustworthy: the parent only when it alone was lost this frame.
+      const bool move_parent = lost_[parent] && !lost_[child] && parent != body::kNeck;
+      const int mover = move_parent ? parent : child;
+      const cv::Point2f fixed = move_parent ? p[child] : p[parent];
+      p[mover] = fixed + (p[mover] - fixed) * (limit / length);
+      pose->confidence[mover] *= options_.corrected_confidence_factor;
+    }
+  }
+}
+
+void JointTracker::ApplyExtremities(const cv::Mat& mask, Pose2D* pose) {
+  const std::vector<cv::Point> contour = SilhouetteContour(mask);
+  if (contour.empty()) return;
+  auto& p = pose->joint_in_image_px;
+  for (const Extremity& e : kExtremities) {
+    const float end = end_length_px_[e.joint];
+    if (end <= 0) continue;
+    const double reach = (image_bone_max_px_[e.joint] + end) * (1 + options_.extremity_slack);
+    cv::Point2f tip;
+    if (!SilhouetteTip(contour, p[e.parent], p[e.joint] - p[e.parent], options_.extremity_cone_cos, reach, &tip)) {
+      continue;
+    }
+    const float allowed = end * static_cast<float>(1 + options_.extremity_slack) +
+                          static_cast<float>(options_.extremity_tolerance_px);
+    const float distance = Length(tip - p[e.joint]);
+    // Only small drift is corrected on a tracked joint: a large gap usually means the tip belongs to
+    // another body part (a hand in front of the torso); a lost joint is re-seeded from the tip regardless.
+    if (distance <= allowed || (!lost_[e.joint] && distance - allowed > options_.extremity_max_drift * end)) continue;
+    p[e.joint] = tip + (p[e.joint] - tip) * (allowed / distance);
+    pose->confidence[e.joint] *= options_.corrected_confidence_factor;
+  }
+}
+
+Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask) {
+  const cv::Mat image = Prepare(gray);
+  std::vector<cv::Mat> pyramid = Pyramid(image);
+  std::vector<cv::Point2f> from, forward, backward;
+  for (int j : body::kTrackedJoints) from.push_back(previous_pose_.joint_in_image_px[j]);
+  std::vector<uchar> status_forward, status_backward;
+  std::vector<float> error;
+  const cv::Size window(options_.window_px, options_.window_px);
+  const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, options_.max_iterations,
+                                  options_.epsilon);
+  cv::calcOpticalFlowPyrLK(previous_pyramid_, pyramid, from, forward, status_forward, error, window,
+                           options_.pyramid_levels, criteria, 0, options_.min_eigen_threshold);
+  cv::calcOpticalFlowPyrLK(pyramid, previous_pyramid_, forward, backward, status_backward, error, window,
+                           options_.pyramid_levels, criteria, 0, options_.min_eigen_threshold);
+
+  Pose2D pose = previous_pose_;
+  for (size_t i = 0; i < body::kTrackedJoints.size(); ++i) {
+    const int j = body::kTrackedJoints[i];
+    bool ok = status_forward[i] && status_backward[i] && InsideImage(forward[i], image.size()) &&
+              Length(backward[i] - from[i]) <= options_.max_forward_backward_px;
+    if (ok && !template_[j].empty()) {
+      // Appearance: an occluder slides over a joint without moving it, which LK alone reports as success.
+      cv::Mat patch;
+      cv::getRectSubPix(image, window, forward[i], patch);
+      double texture;
+      const double ncc = Ncc(patch, template_[j], &texture);
+      ok = texture < options_.min_texture_std || ncc >= options_.min_appearance_ncc;
+    }
+    const bool was_lost = lost_[j];
+    const cv::Point2f previous = previous_pose_.joint_in_image_px[j];
+    float& confidence = pose.confidence[j];
+    cv::Point2f found;
+    if (!ok) velocity_px_[j] *= static_cast<float>(options_.lost_velocity_decay);
+    const cv::Point2f centre = ok ? forward[i] : previous + velocity_px_[j];
+    // A joint lost or doubtful is searched by its last good appearance: this re-acquires it exactly after an
+    // occlusion instead of keeping the offset of the prediction.
+    if ((was_lost || !ok) && Reacquire(j, image, centre, &found)) {
+      pose.joint_in_image_px[j] = found;
+      velocity_px_[j] = found - previous;
+      confidence = previous_pose_.confidence[j] * (was_lost ? 1.0f : options_.reacquired_confidence_factor);
+      lost_[j] = false;
+    } else if (ok) {
+      velocity_px_[j] = forward[i] - previous;
+      pose.joint_in_image_px[j] = forward[i];
+      // Just back from a loss without matching its old appearance: tracked, but not yet trusted more.
+      confidence = was_lost ? previous_pose_.confidence[j]
+                            : std::min(start_confidence_[j], previous_pose_.confidence[j] + options_.confidence_gain);
+      lost_[j] = false;
+    } else {
+      pose.joint_in_image_px[j] = centre;  // constant-velocity prediction; the silhouette rules follow
+      confidence = previous_pose_.confidence[j] * options_.lost_confidence_factor;
+      lost_[j] = true;
+    }
+  }
+  ApplyBoneLimits(&pose);
+  ApplyExtremities(mask, &pose);
+  for (int j : body::kTrackedJoints) {
+    if (PullInside(mask, options_.mask_search_px, &pose.joint_in_image_px[j])) {
+      pose.confidence[j] *= options_.corrected_confidence_factor;
+    }
+  }
+  DeriveTorsoJoints(&pose);
+  StoreTemplates(image, pose, false);
+  previous_image_ = image;
+  previous_pyramid_ = std::move(pyramid);
+  previous_pose_ = pose;
+  return pose;
+}
+
+}  // namespace vid2rig

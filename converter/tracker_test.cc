@@ -1,1 +1,283 @@
+#include "converter/tracker.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "skeleton/anthropometry.h"
+
+namespace vid2rig {
+namespace {
+
+constexpr double kHeight = 1.75;
+constexpr double kPixelsPerMetre = 100;
+const cv::Size kImageSize(320, 240);
+const cv::Point2f kStep(1.2f, 0.6f);  // figure motion per frame, pixels
+
+// The rest body in the image, its feet near the bottom.
+Pose2D RestImagePose(cv::Point2f shift) {
+  const auto rest = body::StandardRestPositions(kHeight);
+  Pose2D pose;
+  for (int j = 0; j < body::kJointCount; ++j) {
+    pose.joint_in_image_px[j] = cv::Point2f(static_cast<float>(140 + kPixelsPerMetre * rest[j].x),
+                                            static_cast<float>(200 - kPixelsPerMetre * rest[j].y)) + shift;
+    pose.confidence[j] = 1;
+  }
+  return pose;
+}
+
+std::array<float, body::kJointCount> BoneLengthsPx() {
+  const Pose2D pose = RestImagePose({0, 0});
+  std::array<float, body::kJointCount> length{};
+  for (int j = 1; j < body::kJointCount; ++j) {
+    const cv::Point2f d = pose.joint_in_image_px[j] - pose.joint_in_image_px[body::kParents[j]];
+    length[j] = std::hypot(d.x, d.y);
+  }
+  return length;
+}
+
+// A stick-figure silhouette of the pose: thick limbs, head disc, hands and feet beyond the end joints.
+cv::Mat FigureMask(const Pose2D& pose) {
+  namespace a = anthropometry;
+  cv::Mat mask = cv::Mat::zeros(kImageSize, CV_8U);
+  const auto& p = pose.joint_in_image_px;
+  const float h = static_cast<float>(kHeight * kPixelsPerMetre);
+  for (int j = 1; j < body::kJointCount; ++j) cv::line(mask, p[body::kParents[j]], p[j], 255, 12);
+  cv::circle(mask, p[body::kHead], static_cast<int>((a::kHeadTop - a::kHeadCentre) * h), 255, -1);
+  for (int wrist : {body::kLeftWrist, body::kRightWrist}) {
+    const cv::Point2f dir = p[wrist] - p[body::kParents[wrist]];
+    cv::line(mask, p[wrist], p[wrist] + dir * static_cast<float>(a::kHand * h / std::hypot(dir.x, dir.y)), 255, 10);
+  }
+  for (int ankle : {body::kLeftAnkle, body::kRightAnkle}) {
+    cv::line(mask, p[ankle], p[ankle] + cv::Point2f(0, static_cast<float>(a::kAnkle * h)), 255, 12);
+  }
+  cv::rectangle(mask, cv::Rect(cv::Point(p[body::kRightShoulder]), cv::Point(p[body::kLeftHip])), 255, -1);
+  return mask;
+}
+
+// A blurred noise texture that moves rigidly with the figure (the whole image translates).
+class MovingTexture {
+ public:
+  MovingTexture() {
+    cv::Mat noise(kImageSize.height + 100, kImageSize.width + 100, CV_8U);
+    cv::RNG rng(11);
+    rng.fill(noise, cv::RNG::UNIFORM, 0, 256);
+    cv::GaussianBlur(noise, texture_, cv::Size(), 2.0);
+    cv::normalize(texture_, texture_, 20, 235, cv::NORM_MINMAX);
+  }
+  cv::Mat Frame(cv::Point2f shift) const {
+    const cv::Matx23d m(1, 0, shift.x - 50, 0, 1, shift.y - 50);
+    cv::Mat frame;
+    cv::warpAffine(texture_, frame, m, kImageSize, cv::INTER_LINEAR);
+    return frame;
+  }
+
+ private:
+  cv::Mat texture_;
+};
+
+float Distance(cv::Point2f a, cv::Point2f b) { return std::hypot(a.x - b.x, a.y - b.y); }
+
+struct TrackRun {
+  std::vector<Pose2D> tracked, truth;
+  std::vector<std::array<bool, body::kJointCount>> lost;
+};
+
+// Tracks `frames` frames of the moving texture; `edit(frame_index, image, mask)` alters a frame first.
+template <typename Edit>
+TrackRun TrackMovingFigure(int frames, Edit edit) {
+  const MovingTexture texture;
+  JointTracker tracker(TrackerOptions{}, BoneLengthsPx());
+  TrackRun run;
+  for (int f = 0; f < frames; ++f) {
+    const cv::Point2f shift = kStep * static_cast<float>(f);
+    const Pose2D truth = RestImagePose(shift);
+    cv::Mat image = texture.Frame(shift), mask = FigureMask(truth);
+    edit(f, truth, &image, &mask);
+    if (f == 0) {
+      tracker.Start(image, truth, mask);
+      run.tracked.push_back(truth);
+    } else {
+      run.tracked.push_back(tracker.Track(image, mask));
+    }
+    run.truth.push_back(truth);
+    run.lost.push_back(tracker.lost());
+  }
+  return run;
+}
+
+void ExpectTrackedWithin(const TrackRun& run, float tolerance_px, int skip_joint = -1) {
+  for (size_t f = 0; f < run.tracked.size(); ++f) {
+    for (int j : body::kTrackedJoints) {
+      if (j == skip_joint) continue;
+      EXPECT_LT(Distance(run.tracked[f].joint_in_image_px[j], run.truth[f].joint_in_image_px[j]), tolerance_px)
+          << "frame " << f << " joint " << body::kFileNames[j];
+    }
+  }
+}
+
+TEST(Tracker, FollowsATranslatingTexture) {
+  const TrackRun run = TrackMovingFigure(20, [](int, const Pose2D&, cv::Mat*, cv::Mat*) {});
+  ExpectTrackedWithin(run, 1.0f);
+  for (int j : body::kTrackedJoints) EXPECT_GT(run.tracked.back().confidence[j], 0.9f) << body::kFileNames[j];
+  // Derived torso joints follow.
+  EXPECT_LT(Distance(run.tracked.back().joint_in_image_px[body::kAbdomen], run.truth.back().joint_in_image_px[body::kAbdomen]), 1.0f);
+}
+
+TEST(Tracker, SurvivesABrightnessDrop) {
+  const TrackRun run = TrackMovingFigure(20, [](int f, const Pose2D&, cv::Mat* image, cv::Mat*) {
+    if (f >= 10) image->convertTo(*image, -1, 0.7);
+  });
+  ExpectTrackedWithin(run, 1.0f);
+  for (size_t f = 0; f < run.lost.size(); ++f) {
+    for (int j : body::kTrackedJoints) EXPECT_FALSE(run.lost[f][j]) << "frame " << f << " " << body::kFileNames[j];
+  }
+}
+
+TEST(Tracker, OccludedJointIsReseededWithLowerConfidenceAndReacquired) {
+  const int occluded = body::kLeftWrist;
+  const TrackRun run = TrackMovingFigure(20, [&](int f, const Pose2D& truth, cv::Mat* image, cv::Mat*) {
+    if (f >= 8 && f <= 11) {
+      const cv::Point c = truth.joint_in_image_px[occluded];
+      cv::rectangle(*image, cv::Rect(c.x - 14, c.y - 14, 29, 29), 90, -1);
+    }
+  });
+  EXPECT_TRUE(run.lost[8][occluded]);
+  for (int f = 8; f <= 11; ++f) {
+    EXPECT_LT(run.tracked[f].confidence[occluded], 0.6f) << f;
+    // The prediction keeps it close even while hidden.
+    EXPECT_LT(Distance(run.tracked[f].joint_in_image_px[occluded], run.truth[f].joint_in_image_px[occluded]), 6.0f);
+  }
+  for (int f = 12; f < 20; ++f) {
+    EXPECT_LT(Distance(run.tracked[f].joint_in_image_px[occluded], run.truth[f].joint_in_image_px[occluded]), 1.0f)
+        << "after the occlusion, frame " << f;
+  }
+  for (int f = 0; f < 8; ++f) EXPECT_GT(run.tracked[f].confidence[occluded], 0.9f);
+  ExpectTrackedWithin(run, 1.0f, occluded);
+}
+
+TEST(Tracker, JointOutsideTheSilhouetteIsPulledBackIn) {
+  const int joint = body::kLeftElbow;
+  cv::Mat last_mask;
+  const TrackRun run = TrackMovingFigure(12, [&](int f, const Pose2D& truth, cv::Mat*, cv::Mat* mask) {
+    if (f == 10) cv::circle(*mask, truth.joint_in_image_px[joint], 8, 0, -1);  // a hole where the elbow is
+    if (f == 10) last_mask = mask->clone();
+  });
+  const cv::Point2f p = run.tracked[10].joint_in_image_px[joint];
+  EXPECT_EQ(last_mask.at<uchar>(cvRound(p.y), cvRound(p.x)), 255);
+  EXPECT_LT(Distance(p, run.truth[10].joint_in_image_px[joint]), 10.0f);
+  EXPECT_LT(run.tracked[10].confidence[joint], run.tracked[9].confidence[joint]);
+}
+
+TEST(Tracker, BoneLengthLimitCatchesDrift) {
+  // The right ankle starts 20 px too far from the knee (as after drifting along a textureless shin).
+  const MovingTexture texture;
+  JointTracker tracker(TrackerOptions{}, BoneLengthsPx());
+  Pose2D start = RestImagePose({0, 0});
+  start.joint_in_image_px[body::kRightAnkle].y += 20;
+  tracker.Start(texture.Frame({0, 0}), start, cv::Mat());
+  const Pose2D tracked = tracker.Track(texture.Frame(kStep), cv::Mat());
+  const cv::Point2f d = tracked.joint_in_image_px[body::kRightAnkle] - tracked.joint_in_image_px[body::kRightKnee];
+  EXPECT_LE(std::hypot(d.x, d.y), BoneLengthsPx()[body::kRightAnkle] * (1 + TrackerOptions{}.bone_slack) + 0.01f);
+  EXPECT_LT(tracked.confidence[body::kRightAnkle], tracked.confidence[body::kLeftAnkle]);
+  // The knee, which was right, is not moved.
+  EXPECT_LT(Distance(tracked.joint_in_image_px[body::kRightKnee], RestImagePose(kStep).joint_in_image_px[body::kRightKnee]), 1.0f);
+}
+
+TEST(Tracker, DeriveTorsoJointsUsesTheAnthropometricProportions) {
+  Pose2D pose = RestImagePose({0, 0});
+  const Pose2D truth = pose;
+  pose.joint_in_image_px[body::kChest] = pose.joint_in_image_px[body::kAbdomen] = cv::Point2f(0, 0);
+  DeriveTorsoJoints(&pose);
+  EXPECT_LT(Distance(pose.joint_in_image_px[body::kChest], truth.joint_in_image_px[body::kChest]), 1e-3f);
+  EXPECT_LT(Distance(pose.joint_in_image_px[body::kAbdomen], truth.joint_in_image_px[body::kAbdomen]), 1e-3f);
+}
+
+TEST(Tracker, SilhouetteTipIsTheFarthestContourPointInTheCone) {
+  cv::Mat mask = cv::Mat::zeros(100, 100, CV_8U);
+  cv::line(mask, {20, 50}, {80, 50}, 255, 5);
+  cv::line(mask, {20, 50}, {20, 90}, 255, 5);  // a second branch outside the cone
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  cv::Point2f tip;
+  ASSERT_TRUE(SilhouetteTip(contours[0], {20, 50}, {1, 0}, 0.8, 200, &tip));
+  EXPECT_NEAR(tip.x, 82, 1.5);
+  EXPECT_NEAR(tip.y, 50, 2.5);
+}
+
+// ---- Real clip: track dribble.mp4 from the truth's first frame (skips without ../shared). ----
+
+TEST(Tracker, SharedSyntheticClip) {
+  const std::filesystem::path dir = std::filesystem::path(VID2RIG_SHARED_DIR) / "data" / "synthetic";
+  if (!std::filesystem::exists(dir / "dribble.mp4")) GTEST_SKIP() << "../shared absent: no synthetic clips";
+  for (const char* name : {"dribble", "byebye", "jump"}) {
+    std::ifstream in(dir / (std::string(name) + ".truth.json"));
+    const cv::Mat background = cv::imread((dir / (std::string(name) + ".background.png")).string());
+    cv::VideoCapture video((dir / (std::string(name) + ".mp4")).string());
+    if (!in || background.empty() || !video.isOpened()) continue;
+    const nlohmann::json truth = nlohmann::json::parse(in);
+    const double s = truth["pixels_per_metre"].get<double>();
+    const auto truth_pose = [&](int f) {
+      Pose2D p;
+      const auto& frame = truth["frames"][f];
+      for (int j = 0; j < body::kJointCount; ++j) {
+        p.joint_in_image_px[j] = cv::Point2f(frame["2d"][j][0].get<float>(), frame["2d"][j][1].get<float>());
+        p.confidence[j] = 1;
+      }
+      return p;
+    };
+    // Image bone bounds from the truth's 3D bones (the pipeline gets them from the lift's body scale).
+    std::array<float, body::kJointCount> bone_px{};
+    for (const auto& frame : truth["frames"]) {
+      for (int j = 1; j < body::kJointCount; ++j) {
+        const auto& a = frame["3d"][j];
+        const auto& b = frame["3d"][body::kParents[j]];
+        const double l = std::hypot(a[0].get<double>() - b[0].get<double>(), a[1].get<double>() - b[1].get<double>(),
+                                    a[2].get<double>() - b[2].get<double>());
+        bone_px[j] = std::max(bone_px[j], static_cast<float>(1.02 * s * l));
+      }
+    }
+    JointTracker tracker(TrackerOptions{}, bone_px);
+    const double size = std::max(truth["width"].get<int>(), truth["height"].get<int>());
+    std::vector<double> errors;
+    cv::Mat frame, gray, difference, mask;
+    const int frames = static_cast<int>(truth["frames"].size());
+    for (int f = 0; f < frames && video.read(frame); ++f) {
+      cv::absdiff(frame, background, difference);
+      cv::cvtColor(difference, difference, cv::COLOR_BGR2GRAY);
+      cv::threshold(difference, mask, 25, 255, cv::THRESH_BINARY);
+      cv::morphologyEx(mask, mask, cv::MORPH_OPEN, cv::getStructuringElement(cv::MORPH_ELLIPSE, {3, 3}));
+      cv::morphologyEx(mask, mask, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, {7, 7}));
+      cv::cvtColor(frame, gray, cv::COLOR_BGR2GRAY);
+      const Pose2D expected = truth_pose(f);
+      if (f == 0) {
+        tracker.Start(gray, expected, mask);
+        continue;
+      }
+      const Pose2D tracked = tracker.Track(gray, mask);
+      for (int j = 0; j < body::kJointCount; ++j) {
+        errors.push_back(100 * Distance(tracked.joint_in_image_px[j], expected.joint_in_image_px[j]) / size);
+      }
+    }
+    ASSERT_FALSE(errors.empty());
+    double mean = 0;
+    for (double e : errors) mean += e / errors.size();
+    std::sort(errors.begin(), errors.end());
+    const double p95 = errors[errors.size() * 95 / 100];
+    int within2 = 0;
+    for (double e : errors) within2 += e <= 2;
+    std::printf("[ track %-8s ] frames %d  2D error mean %.2f %%  p95 %.2f %%  max %.2f %%  PCK@2%% %.1f %%\n", name,
+                frames, mean, p95, errors.back(), 100.0 * within2 / errors.size());
+    EXPECT_LT(mean, 5.0) << name;
+  }
+}
+
+}  // namespace
+}  // namespace vid2rig

@@ -1,1 +1,258 @@
-// stub: being written
+#include "converter/video_pipeline.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "skeleton/anthropometry.h"
+#include "skeleton/body_model.h"
+#include "skeleton/positions_to_rotations.h"
+
+namespace vid2rig {
+namespace {
+
+using namespace body;
+
+Status CheckStage(bool ok, const char* stage) {
+  return ok ? Status{} : MakeError(ErrorKind::kUsage, fmt::format("bad {} options", stage));
+}
+
+Facing ParseFacing(const std::string& facing) { return facing == "back" ? Facing::kBack : Facing::kFront; }
+
+// The background model the options ask for: the plate, MOG2 for a camera, else the clip's median.
+Expected<BackgroundModel> MakeBackground(const VideoConvertOptions& options, VideoSource* source) {
+  if (source->live() && options.background_path.empty()) return AdaptiveBackground();
+  Expected<std::vector<cv::Mat>> samples =
+      source->live() ? std::vector<cv::Mat>{} : source->Sample(options.segmentation.max_background_samples);
+  if (!samples) return std::unexpected(samples.error());
+  if (!options.background_path.empty()) {
+    const cv::Mat plate = cv::imread(options.background_path, cv::IMREAD_COLOR);
+    if (plate.empty()) {
+      return MakeError(ErrorKind::kInput, fmt::format("{}: cannot read the background plate (PNG or JPEG)",
+                                                      options.background_path));
+    }
+    return BackgroundFromPlate(plate, *samples, options.segmentation);
+  }
+  return BackgroundFromSamples(*samples, options.segmentation);
+}
+
+// Upper bound of each bone's image length: its anthropometric length x the first frame's scale, with
+// room for people whose proportions differ from the table.
+std::array<float, kJointCount> ImageBoneLimits(double pixels_per_metre, double subject_height_m) {
+  const Skeleton standard = StandardSkeleton(subject_height_m);
+  std::array<float, kJointCount> limits{};
+  for (int j = 1; j < kJointCount; ++j) {
+    limits[j] = static_cast<float>(1.25 * glm::length(standard.rest_offsets_m[j]) * pixels_per_metre);
+  }
+  return limits;
+}
+
+cv::Mat Gray(const cv::Mat& bgr) {
+  cv::Mat gray;
+  cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
+  return gray;
+}
+
+// Frames before the first usable one, kept (PNG-compressed, so a late start does not hold raw video in
+// memory) for tracking backward in time.
+struct BufferedFrame {
+  std::vector<uchar> gray_png, mask_png;
+};
+
+BufferedFrame Compress(const cv::Mat& gray, const cv::Mat& mask) {
+  BufferedFrame b;
+  cv::imencode(".png", gray, b.gray_png, {cv::IMWRITE_PNG_COMPRESSION, 1});
+  if (!mask.empty()) cv::imencode(".png", mask, b.mask_png, {cv::IMWRITE_PNG_COMPRESSION, 1});
+  return b;
+}
+
+// "frames 40-52" ranges of the frames where the person was not found.
+void ReportLostRanges(const std::vector<bool>& lost, VideoConvertReport* report) {
+  for (size_t f = 0; f < lost.size();) {
+    if (!lost[f]) {
+      ++f;
+      continue;
+    }
+    size_t end = f;
+    while (end + 1 < lost.size() && lost[end + 1]) ++end;
+    report->warnings.push_back(fmt::format("frames {}-{}: person lost, joints held with low confidence", f, end));
+    f = end + 1;
+  }
+}
+
+// Scans the clip for the first usable frame: returns its index, or the best-scoring frame when none is
+// usable. kNoPerson when no frame holds a person.
+Expected<int> FindFirstFrame(const VideoConvertOptions& options, const BackgroundModel& model,
+                             VideoConvertReport* report) {
+  Expected<VideoSource> source = VideoSource::Open(options.input, options.video);
+  if (!source) return std::unexpected(source.error());
+  Segmenter segmenter(model, options.segmentation);
+  cv::Mat frame;
+  int best = -1, index = 0;
+  double best_score = -1;
+  std::string first_reason;
+  for (; index < options.first_frame_search && source->Read(&frame); ++index) {
+    const Silhouette silhouette = segmenter.Segment(frame);
+    if (!silhouette.found) {
+      if (first_reason.empty()) first_reason = fmt::format("frame {}: no person", index);
+      continue;
+    }
+    const FrameUsability usability = AssessFirstFrame(silhouette.mask, options.first_frame);
+    if (usability.usable) return index;
+    if (first_reason.empty()) first_reason = fmt::format("frame {}: {}", index, usability.reason);
+    if (usability.score > best_score) best_score = usability.score, best = index;
+  }
+  report->first_frame_reason = first_reason;
+  if (best < 0) {
+    return MakeError(ErrorKind::kNoPerson, fmt::format("no person in view in the first {} frames (segmentation: {}); "
+                                                       "check the clip, or give a clean plate with --background",
+                                                       index, model.method));
+  }
+  report->warnings.push_back(fmt::format("no upright, symmetric, whole-body frame found ({}); using frame {}",
+                                         first_reason, best));
+  return best;
+}
+
+}  // namespace
+
+Status VideoConvertOptions::Check() const {
+  if (input.empty()) return MakeError(ErrorKind::kUsage, "no video input");
+  if (!(subject_height_m >= 0.5 && subject_height_m <= 2.6)) return MakeError(ErrorKind::kUsage, "bad subject height");
+  if (facing != "auto" && facing != "front" && facing != "back") return MakeError(ErrorKind::kUsage, "bad --facing");
+  if (first_frame_search < 1 || min_frames < 1) return MakeError(ErrorKind::kUsage, "bad frame limits");
+  for (const Status& s : {CheckStage(video.Check(), "video"), CheckStage(segmentation.Check(), "segmentation"),
+                          CheckStage(first_frame.Check(), "first-frame"), CheckStage(facing_options.Check(), "facing"),
+                          CheckStage(tracker.Check(), "tracker"), CheckStage(smoothing.Check(), "smoothing"),
+                          CheckStage(lift.Check(), "depth")}) {
+    if (!s) return s;
+  }
+  return {};
+}
+
+Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertReport* report) {
+  if (auto status = options.Check(); !status) return std::unexpected(status.error());
+  *report = VideoConvertReport{};
+  Expected<VideoSource> source = VideoSource::Open(options.input, options.video);
+  if (!source) return std::unexpected(source.error());
+  if (!source->live() && source->frame_count() >= 0 && source->frame_count() < options.min_frames) {
+    return MakeError(ErrorKind::kInput, fmt::format("{}: {} frame(s): a clip needs at least {} frames to track",
+                                                    options.input, source->frame_count(), options.min_frames));
+  }
+  Expected<BackgroundModel> model = MakeBackground(options, &*source);
+  if (!model) return std::unexpected(model.error());
+  report->segmentation_method = model->method;
+  report->background_note = model->note;
+
+  Expected<int> first_frame = FindFirstFrame(options, *model, report);
+  if (!first_frame) return std::unexpected(first_frame.error());
+  report->first_frame = *first_frame;
+
+  // One streaming pass: buffer the frames before the first one, place the joints, track forward.
+  Segmenter segmenter(*model, options.segmentation);
+  std::vector<BufferedFrame> before;
+  std::vector<Pose2D> poses;
+  std::vector<bool> lost;
+  std::optional<JointTracker> tracker;
+  cv::Mat frame, first_gray, first_mask;
+  Pose2D first_pose;
+  double pixels_per_metre = 0;
+  for (int index = 0; source->Read(&frame); ++index) {
+    const Silhouette silhouette = segmenter.Segment(frame);
+    report->max_people = std::max(report->max_people, silhouette.people);
+    lost.push_back(!silhouette.found);
+    const cv::Mat gray = Gray(frame);
+    const cv::Mat mask = silhouette.found ? silhouette.mask : cv::Mat();
+    if (index < *first_frame) {
+      before.push_back(Compress(gray, mask));
+      poses.emplace_back();
+      continue;
+    }
+    if (index == *first_frame) {
+      if (!silhouette.found) return MakeError(ErrorKind::kNoPerson, fmt::format("frame {}: person lost", index));
+      Facing facing = ParseFacing(options.facing);
+      Expected<Pose2D> pose = LocateFirstFrameJoints(silhouette.mask, facing, options.first_frame);
+      if (!pose) return std::unexpected(WithContext(pose.error(), fmt::format("frame {}: ", index)));
+      report->facing_decided = options.facing != "auto";
+      if (options.facing == "auto") {
+        const FacingEvidence evidence = DetectFacing(frame, *pose, options.facing_options);
+        report->facing_decided = evidence.decided;
+        report->facing_cue = evidence.cue;
+        facing = evidence.decided ? evidence.facing : Facing::kFront;
+        if (facing != Facing::kFront) pose = LocateFirstFrameJoints(silhouette.mask, facing, options.first_frame);
+        if (!pose) return std::unexpected(pose.error());
+      }
+      report->facing = facing;
+      // Scale from the silhouette's height: the figure spans the subject's height.
+      pixels_per_metre = silhouette.box.height / options.subject_height_m;
+      tracker.emplace(options.tracker, ImageBoneLimits(pixels_per_metre, options.subject_height_m));
+      tracker->Start(gray, *pose, silhouette.mask);
+      first_pose = *pose;
+      first_gray = gray;
+      first_mask = silhouette.mask;
+      poses.push_back(*pose);
+      continue;
+    }
+    poses.push_back(tracker->Track(gray, mask));
+    if (options.video.max_frames > 0 && index + 1 >= options.video.max_frames) break;
+  }
+  report->truncated = source->truncated();
+  if (source->truncated()) {
+    report->warnings.push_back(fmt::format("the video ends early after {} readable frames (truncated?); "
+                                           "converted what was readable", poses.size()));
+  }
+  if (static_cast<int>(poses.size()) < options.min_frames) {
+    return MakeError(ErrorKind::kInput, fmt::format("{}: only {} readable frame(s): a clip needs at least {}",
+                                                    options.input, poses.size(), options.min_frames));
+  }
+  // Backward in time from the first frame, so every video frame has joints.
+  if (!before.empty()) {
+    JointTracker backward(options.tracker, ImageBoneLimits(pixels_per_metre, options.subject_height_m));
+    backward.Start(first_gray, first_pose, first_mask);
+    for (int index = static_cast<int>(before.size()) - 1; index >= 0; --index) {
+      const cv::Mat gray = cv::imdecode(before[index].gray_png, cv::IMREAD_GRAYSCALE);
+      const cv::Mat mask = before[index].mask_png.empty() ? cv::Mat() : cv::imdecode(before[index].mask_png, cv::IMREAD_GRAYSCALE);
+      poses[index] = backward.Track(gray, mask);
+      before[index] = {};
+    }
+  }
+  ReportLostRanges(lost, report);
+  report->frames = static_cast<int>(poses.size());
+
+  const double fps = options.video.fps_override > 0 ? options.video.fps_override : source->fps();
+  SmoothPoses2D(&poses, fps, options.smoothing);
+  const BodyScale scale = EstimateBodyScale(poses, options.subject_height_m, *first_frame);
+  Expected<std::vector<Pose3D>> lifted = LiftSequence(poses, scale, report->facing, options.lift);
+  if (!lifted) return std::unexpected(lifted.error());
+
+  Take take;
+  take.subject_height_m = options.subject_height_m;
+  std::vector<glm::vec3> joints_in_world_m;
+  joints_in_world_m.reserve(lifted->size() * kJointCount);
+  for (const Pose3D& pose : *lifted) joints_in_world_m.insert(joints_in_world_m.end(), pose.begin(), pose.end());
+  take.skeleton = FitSkeleton(joints_in_world_m, options.subject_height_m);
+  PositionsToRotationsJob solve;
+  solve.skeleton = &take.skeleton;
+  solve.joints_in_world_m = joints_in_world_m;
+  solve.fps = fps;
+  solve.output = &take.animation;
+  if (auto status = solve.Run(); !status) return std::unexpected(status.error());
+
+  ImageTrack image;
+  image.width_px = source->width();
+  image.height_px = source->height();
+  for (const Pose2D& pose : poses) {
+    for (int j = 0; j < kJointCount; ++j) {
+      image.joints_in_image_px.emplace_back(pose.joint_in_image_px[j].x, pose.joint_in_image_px[j].y);
+      image.confidence.push_back(std::clamp(pose.confidence[j], 0.0f, 1.0f));
+    }
+  }
+  take.image = std::move(image);
+  report->poses_2d = std::move(poses);
+  report->poses_3d = std::move(*lifted);
+  return take;
+}
+
+}  // namespace vid2rig

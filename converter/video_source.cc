@@ -1,1 +1,169 @@
-// stub: being written
+#include "converter/video_source.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <regex>
+
+#include <fmt/core.h>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+namespace vid2rig {
+
+struct VideoSource::State {
+  std::string uri;
+  VideoKind kind = VideoKind::kFile;
+  VideoSourceOptions options;
+  cv::VideoCapture capture;
+  int width = 0;
+  int height = 0;
+  double fps = 0;
+  int64_t frame_count = -1;
+  int64_t frames_read = 0;
+  bool truncated = false;
+  bool ended = false;
+};
+
+namespace {
+
+constexpr double kDefaultFps = 30;
+
+// Converts whatever the decoder gives (gray, BGRA, 16-bit images) to 8-bit BGR.
+void ToBgr8(const cv::Mat& decoded, cv::Mat* frame_bgr) {
+  cv::Mat eight_bit = decoded;
+  if (decoded.depth() != CV_8U) decoded.convertTo(eight_bit, CV_8U, decoded.depth() == CV_16U ? 1.0 / 257 : 1.0);
+  if (eight_bit.channels() == 1) {
+    cv::cvtColor(eight_bit, *frame_bgr, cv::COLOR_GRAY2BGR);
+  } else if (eight_bit.channels() == 4) {
+    cv::cvtColor(eight_bit, *frame_bgr, cv::COLOR_BGRA2BGR);
+  } else {
+    eight_bit.copyTo(*frame_bgr);
+  }
+}
+
+bool OpenCapture(const std::string& uri, VideoKind kind, cv::VideoCapture* capture) {
+  if (kind == VideoKind::kCamera) return capture->open(std::stoi(uri.substr(7)));
+  if (kind == VideoKind::kImageSequence) return capture->open(uri, cv::CAP_IMAGES);
+  return capture->open(uri, cv::CAP_FFMPEG) || capture->open(uri, cv::CAP_ANY);
+}
+
+}  // namespace
+
+VideoKind VideoKindOf(const std::string& uri) {
+  static const std::regex kCamera("^camera:[0-9]+$");
+  static const std::regex kPrintfField("%[0-9]*d");
+  if (std::regex_match(uri, kCamera)) return VideoKind::kCamera;
+  if (std::regex_search(uri, kPrintfField)) return VideoKind::kImageSequence;
+  return VideoKind::kFile;
+}
+
+VideoSource::VideoSource(std::unique_ptr<State> state) : state_(std::move(state)) {}
+VideoSource::VideoSource(VideoSource&&) noexcept = default;
+VideoSource& VideoSource::operator=(VideoSource&&) noexcept = default;
+VideoSource::~VideoSource() = default;
+
+Expected<VideoSource> VideoSource::Open(const std::string& uri, const VideoSourceOptions& options) {
+  if (!options.Check()) return MakeError(ErrorKind::kUsage, "video source: invalid options");
+  auto state = std::make_unique<State>();
+  state->uri = uri;
+  state->kind = VideoKindOf(uri);
+  state->options = options;
+  if (state->kind == VideoKind::kFile) {
+    if (std::FILE* probe = std::fopen(uri.c_str(), "rb")) {
+      std::fclose(probe);
+    } else {
+      return MakeError(ErrorKind::kInput, fmt::format("{}: cannot open the file", uri));
+    }
+  }
+  if (!OpenCapture(uri, state->kind, &state->capture)) {
+    return MakeError(ErrorKind::kInput, fmt::format("{}: cannot decode this video (no FFmpeg or image "
+                                                    "reader accepts it)", uri));
+  }
+  state->width = static_cast<int>(state->capture.get(cv::CAP_PROP_FRAME_WIDTH));
+  state->height = static_cast<int>(state->capture.get(cv::CAP_PROP_FRAME_HEIGHT));
+  if (state->width <= 0 || state->height <= 0) {
+    // Some readers only know the size after the first frame: peek it through a second capture.
+    cv::VideoCapture peek;
+    cv::Mat first;
+    if (OpenCapture(uri, state->kind, &peek) && peek.read(first) && !first.empty()) {
+      state->width = first.cols;
+      state->height = first.rows;
+    }
+  }
+  if (state->width <= 0 || state->height <= 0) {
+    return MakeError(ErrorKind::kInput, fmt::format("{}: the video has no readable frame", uri));
+  }
+  if (std::max(state->width, state->height) > options.max_dimension_px) {
+    return MakeError(ErrorKind::kInput, fmt::format("{}: frames are {}x{}, larger than the limit of {} px", uri,
+                                                    state->width, state->height, options.max_dimension_px));
+  }
+  const double container_fps = state->capture.get(cv::CAP_PROP_FPS);
+  state->fps = options.fps_override > 0 ? options.fps_override
+               : (std::isfinite(container_fps) && container_fps > 0 && container_fps < 1000) ? container_fps
+                                                                                             : kDefaultFps;
+  if (state->kind != VideoKind::kCamera) {
+    const double count = state->capture.get(cv::CAP_PROP_FRAME_COUNT);
+    state->frame_count = std::isfinite(count) && count > 0 ? static_cast<int64_t>(std::llround(count)) : -1;
+  }
+  return VideoSource(std::move(state));
+}
+
+int VideoSource::width() const { return state_->width; }
+int VideoSource::height() const { return state_->height; }
+double VideoSource::fps() const { return state_->fps; }
+int64_t VideoSource::frame_count() const { return state_->frame_count; }
+bool VideoSource::live() const { return state_->kind == VideoKind::kCamera; }
+const std::string& VideoSource::uri() const { return state_->uri; }
+bool VideoSource::truncated() const { return state_->truncated; }
+int64_t VideoSource::frames_read() const { return state_->frames_read; }
+
+bool VideoSource::Read(cv::Mat* frame_bgr) {
+  State& s = *state_;
+  if (s.ended || s.frames_read >= s.options.max_frames) return false;
+  cv::Mat decoded;
+  if (!s.capture.read(decoded) || decoded.empty() || decoded.cols != s.width || decoded.rows != s.height) {
+    s.ended = true;
+    // Containers round their frame-count estimate: only a clear shortfall counts as truncation.
+    if (s.frame_count > 0 && s.frames_read + 1 < s.frame_count && !live()) s.truncated = true;
+    return false;
+  }
+  ToBgr8(decoded, frame_bgr);
+  ++s.frames_read;
+  return true;
+}
+
+Expected<std::vector<cv::Mat>> VideoSource::Sample(int count) {
+  const State& s = *state_;
+  if (live()) return MakeError(ErrorKind::kInput, fmt::format("{}: a live camera cannot be sampled ahead", s.uri));
+  if (count <= 0) return std::vector<cv::Mat>{};
+  cv::VideoCapture sampler;
+  if (!OpenCapture(s.uri, s.kind, &sampler)) {
+    return MakeError(ErrorKind::kInput, fmt::format("{}: cannot reopen the video to sample it", s.uri));
+  }
+  // Decode sequentially and keep evenly spaced frames: seeking in long-GOP streams (H.264, VP9) is not
+  // frame-exact in every FFmpeg build, and a sequential pass holds only the kept frames.
+  const int64_t known = std::min<int64_t>(s.frame_count > 0 ? s.frame_count : count, s.options.max_frames);
+  const int64_t total = std::max<int64_t>(known, count);
+  std::vector<int64_t> wanted;
+  for (int i = 0; i < count; ++i) {
+    const int64_t index = count == 1 ? 0 : static_cast<int64_t>(std::llround(double(i) * (total - 1) / (count - 1)));
+    if (wanted.empty() || wanted.back() != index) wanted.push_back(index);
+  }
+  std::vector<cv::Mat> samples;
+  cv::Mat decoded;
+  size_t next = 0;
+  for (int64_t index = 0; next < wanted.size() && index < s.options.max_frames; ++index) {
+    if (!sampler.grab()) break;
+    if (index != wanted[next]) continue;
+    if (!sampler.retrieve(decoded) || decoded.empty()) break;
+    cv::Mat frame;
+    ToBgr8(decoded, &frame);
+    samples.push_back(std::move(frame));
+    ++next;
+  }
+  if (samples.empty()) return MakeError(ErrorKind::kInput, fmt::format("{}: no frame could be decoded", s.uri));
+  return samples;
+}
+
+}  // namespace vid2rig

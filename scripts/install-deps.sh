@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs what vid2rig needs on Debian 12 (bookworm): build and runtime packages, and with --test the
-# external clients the integration tests drive (Blender, assimp CLI, Node + the Khronos glTF-Validator).
+# external clients the integration tests drive (Blender, assimp CLI, Node + the Khronos glTF-Validator)
+# and the fuzzing toolchain (clang-16).
 # Idempotent: when every package is already installed apt is not touched, so a re-run takes seconds.
 #
 #   scripts/install-deps.sh          build + runtime
@@ -26,6 +27,9 @@ if (( with_tests )); then
   # Blender has no Recommends on bookworm, so --no-install-recommends still gives a working headless
   # `blender --background`; its glTF importer needs python3-numpy (above).
   packages+=(blender assimp-utils)
+  # Fuzzing (scripts/sanitize-and-fuzz.sh): clang 16 with its libFuzzer/ASan runtime; Debian's default
+  # clang 14 cannot compile libstdc++ 12's std::expected. llvm gives llvm-symbolizer for readable stacks.
+  packages+=(clang-16 libclang-rt-16-dev llvm)
   # A newer node from elsewhere is fine; only install Debian's when there is none.
   command -v node >/dev/null 2>&1 || packages+=(nodejs npm)
 fi

@@ -32,3 +32,9 @@ vid2rig_integration_test(assimp_cli_reads_ours 120)
 vid2rig_integration_test(validate_shared_files 180)
 vid2rig_integration_test(fbx_without_blender 60)
 vid2rig_integration_test(cli_help 30)
+
+# Fuzz targets and their regression replays (label `fuzz`); the libFuzzer binaries need -DVID2RIG_FUZZ=ON.
+option(VID2RIG_BUILD_FUZZ_REPLAY "Build the fuzz replay binaries and their regression tests" ON)
+if(VID2RIG_BUILD_FUZZ_REPLAY OR VID2RIG_FUZZ)
+  add_subdirectory(fuzz)
+endif()

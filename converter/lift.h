@@ -1,0 +1,51 @@
+// converter/lift.h — scaled-orthographic depth (paper eqs. 4-8, Taylor 2000; notes.md §2), with the sign
+// of every bone's depth decided over the whole clip (docs/depth-and-tracking.md).
+#pragma once
+
+#include <array>
+#include <vector>
+
+#include "converter/pose.h"
+#include "skeleton/status.h"
+
+namespace vid2rig {
+
+struct LiftOptions {
+  double max_sign_flip_dz_m = 0.03;  // a bone may change its depth sign only where |dz| is below this
+  double angle_limit_weight = 1.0;   // cost per radian of joint-angle-limit violation
+  double acceleration_weight = 20;   // cost per (m / frame^2)^2 of joint z acceleration (continuity)
+  double rigidity_weight = 1.0;      // cost per 5 cm RMS of the torso's departure from a rigid turn
+  double prior_weight = 0.2;         // weak prior: the torso leans forward rather than back
+  double hard_flip_cost = 1e3;       // a flip where |dz| is large (effectively forbidden)
+  bool Check() const;
+};
+
+struct BodyScale {
+  double pixels_per_metre = 0;
+  std::array<double, body::kJointCount> bone_length_m{};  // joint -> parent; 0 for the root
+  // Image point of the world origin: x = 0 at the first frame's abdomen, y = 0 at its floor.
+  double origin_u_px = 0;
+  double floor_v_px = 0;
+};
+
+// s from the first frame's image height of the figure (head centre to ankles) and the subject height;
+// bone lengths from the first frame's image bones / s, raised to the 95th percentile over the clip of the
+// image length / s (Taylor's bound, robust to a few bad frames).
+BodyScale EstimateBodyScale(const std::vector<Pose2D>& poses, double subject_height_m, int first_frame);
+
+// Per frame: the lifted pose, and which bones had d > s L (dz clamped to 0).
+struct LiftResult {
+  std::vector<Pose3D> poses;
+  std::vector<std::array<bool, body::kJointCount>> clamped;  // [frame][joint]: bone joint -> parent
+  std::vector<std::array<double, body::kJointCount>> abs_dz_m;  // [frame][joint]
+};
+
+// All frames at once (offline): x, y from the image in metres (y up), the abdomen at z = 0 in every frame,
+// per-bone |dz| = sqrt(L^2 - d^2/s^2) (0 where d > s L) and its sign decided by joint-angle limits, torso
+// priors and temporal continuity (a second-order Viterbi per body part).
+Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, const BodyScale& scale, Facing facing,
+                                          const LiftOptions& options);
+Expected<std::vector<Pose3D>> LiftSequence(const std::vector<Pose2D>& poses, const BodyScale& scale, Facing facing,
+                                           const LiftOptions& options);
+
+}  // namespace vid2rig
