@@ -92,8 +92,16 @@ Status RunSynth(SynthCommandOptions& command) {
   Expected<cv::VideoWriter> video = OpenVideo(video_path, options);
   if (!video) return std::unexpected(video.error());
   SynthTruth truth = MakeSynthTruthHeader(options, renderer.camera());
+  const SynthCamera& camera = renderer.camera();
+  int frames_too_near = 0;  // perspective: the subject walked up to (or past) the camera
   const Status rendered = RenderSynthTake(*take, renderer, [&](const SynthFrame& frame) -> Status {
     video->write(frame.image_bgr);
+    bool too_near = false;
+    for (const glm::vec3& joint : frame.joints_in_world_m) {
+      too_near = too_near || (camera.kind == SynthCameraKind::kPerspective &&
+                              camera.distance_m - camera.CameraFromWorld(glm::dvec3(joint)).z < 0.5);
+    }
+    frames_too_near += too_near ? 1 : 0;
     truth.joints_in_image_px.push_back(frame.joints_in_image_px);
     truth.joints_in_world_m.push_back(frame.joints_in_world_m);
     return {};
@@ -101,6 +109,10 @@ Status RunSynth(SynthCommandOptions& command) {
   video->release();
   if (!rendered) return rendered;
 
+  if (frames_too_near > 0) {
+    std::fprintf(stderr, "vid2rig: warning: in %d frames the subject is within 0.5 m of the camera (or behind it); "
+                         "use a larger --distance or --frames\n", frames_too_near);
+  }
   std::ofstream out(truth_path);
   if (!out) return MakeError(ErrorKind::kOutput, fmt::format("cannot write {}", truth_path.string()));
   if (auto status = WriteSynthTruth(truth, out); !status) return std::unexpected(WithContext(status.error(), truth_path.string() + ": "));
