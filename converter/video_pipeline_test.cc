@@ -1,1 +1,189 @@
+// End to end: a figure with known joints is rendered (vid2rig's own synth), converted by the whole
+// video pipeline, and compared with its truth. Thresholds are ones a broken tracker or a wrong depth
+// sign fails: the tracked 2D error, PA-MPJPE, depth that must beat flat z = 0, and the sides of bent
+// knees and elbows.
+#include "converter/video_pipeline.h"
+
+#include <filesystem>
+
+#include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "converter/eval.h"
+#include "converter/synth.h"
+#include "exporters/test_files.h"
+#include "skeleton/body_model.h"
+#include "skeleton/forward_kinematics.h"
+
+namespace vid2rig {
+namespace {
+
+using namespace body;
+
+// Walking in place with human joint limits: arms hang 20° from the body and swing, elbows and knees
+// flex (forearms forward, shanks backward), thighs swing forward.
+Take MarchingTake(int frames) {
+  Take take;
+  take.skeleton = StandardSkeleton(1.75);
+  take.subject_height_m = 1.75;
+  take.animation.fps = 30;
+  take.animation.frame_count = frames;
+  for (int f = 0; f < frames; ++f) {
+    const float phase = 2 * glm::pi<float>() * f / 30.0f;
+    const float left = std::max(0.0f, std::sin(phase)), right = std::max(0.0f, -std::sin(phase));
+    take.animation.root_translations_m.push_back(glm::vec3(0, 0.6f * 1.75f, 0));
+    std::array<glm::quat, kJointCount> q;
+    q.fill(glm::identity<glm::quat>());
+    const glm::vec3 x(1, 0, 0), y(0, 1, 0), z(0, 0, 1);
+    q[kLeftShoulder] = glm::angleAxis(-0.5f * right, x) * glm::angleAxis(glm::radians(-70.f), z);
+    q[kRightShoulder] = glm::angleAxis(-0.5f * left, x) * glm::angleAxis(glm::radians(70.f), z);
+    q[kLeftElbow] = glm::angleAxis(0.2f + 1.0f * right, -y);
+    q[kRightElbow] = glm::angleAxis(0.2f + 1.0f * left, y);
+    q[kLeftHip] = glm::angleAxis(-0.8f * left, x);
+    q[kRightHip] = glm::angleAxis(-0.8f * right, x);
+    q[kLeftKnee] = glm::angleAxis(1.2f * left, x);
+    q[kRightKnee] = glm::angleAxis(1.2f * right, x);
+    take.animation.local_rotations.insert(take.animation.local_rotations.end(), q.begin(), q.end());
+  }
+  return take;
+}
+
+struct RenderedClip {
+  std::string frames_pattern;
+  std::string plate_path;
+  SynthTruth truth;
+};
+
+// Renders the take as a lossless PNG sequence plus its clean plate.
+RenderedClip Render(const Take& take, const SynthOptions& options, const std::filesystem::path& folder) {
+  Expected<Take> synth_take = MakeSynthTake(take, options);
+  EXPECT_TRUE(synth_take) << synth_take.error().message;
+  SynthRenderer renderer(options, MakeRoomBackground(options));
+  RenderedClip clip;
+  clip.truth = MakeSynthTruthHeader(options, renderer.camera());
+  clip.frames_pattern = (folder / "%04d.png").string();
+  clip.plate_path = (folder / "plate.png").string();
+  cv::imwrite(clip.plate_path, renderer.BackgroundPlate());
+  const Status status = RenderSynthTake(*synth_take, renderer, [&](const SynthFrame& frame) -> Status {
+    cv::imwrite(fmt::format("{}/{:04d}.png", folder.string(), frame.index), frame.image_bgr);
+    clip.truth.joints_in_image_px.push_back(frame.joints_in_image_px);
+    clip.truth.joints_in_world_m.push_back(frame.joints_in_world_m);
+    return {};
+  });
+  EXPECT_TRUE(status);
+  return clip;
+}
+
+EvalResult ResultOf(const VideoConvertReport& report) {
+  EvalResult result;
+  result.fps = 30;
+  result.joints_in_world_m = report.poses_3d;
+  for (const Pose2D& pose : report.poses_2d) {
+    JointsInImage joints;
+    for (int j = 0; j < kJointCount; ++j) joints[j] = cv::Point2d(pose.joint_in_image_px[j]);
+    result.joints_in_image_px.push_back(joints);
+  }
+  return result;
+}
+
+class VideoPipeline : public ::testing::Test {
+ protected:
+  void Convert(const SynthOptions& synth, int frames) {
+    clip_ = Render(MarchingTake(frames), synth, folder_.path());
+    VideoConvertOptions options;
+    options.input = clip_.frames_pattern;
+    options.facing = "front";
+    options.background_path = clip_.plate_path;
+    auto take = ConvertVideo(options, &report_);
+    ASSERT_TRUE(take) << take.error().message;
+    take_ = std::move(*take);
+    auto scores = Evaluate(clip_.truth, ResultOf(report_));
+    ASSERT_TRUE(scores) << scores.error().message;
+    scores_ = *scores;
+  }
+  vid2rig::testing::ScratchFolder folder_;
+  RenderedClip clip_;
+  VideoConvertReport report_;
+  Take take_;
+  EvalReport scores_;
+};
+
+TEST_F(VideoPipeline, MarchingFigureIsTrackedAndLifted) {
+  SynthOptions synth;
+  synth.width_px = 480;
+  synth.height_px = 360;
+  Convert(synth, 60);
+  const int frames = static_cast<int>(clip_.truth.joints_in_world_m.size());
+  EXPECT_EQ(report_.frames, frames);
+  EXPECT_EQ(take_.animation.frame_count, frames);  // one rig frame per video frame
+  EXPECT_EQ(report_.first_frame, 0);
+  EXPECT_EQ(report_.segmentation_method, "plate");
+  // 2D: the tracker follows the joints (a tracker that stands still or drifts fails these).
+  EXPECT_LT(scores_.err2d_mean_pct, 2.0);
+  EXPECT_LT(scores_.err2d_p95_pct, 5.0);
+  // 3D: the abdomen is the root at z = 0 and bone lengths are constant.
+  EXPECT_LT(scores_.root_abs_z_max_m, 1e-6);
+  const auto world = AllJointPositions(take_.skeleton, take_.animation);
+  for (int f = 0; f < frames; ++f) EXPECT_NEAR(world[f * kJointCount + kAbdomen].z, 0, 1e-5);
+  EXPECT_LT(scores_.pa_mpjpe_mm, 90);
+}
+
+TEST_F(VideoPipeline, DepthSignsPutShanksBehindAndForearmsInFront) {
+  SynthOptions synth;
+  synth.width_px = 480;
+  synth.height_px = 360;
+  Convert(synth, 60);
+  int knee_frames = 0, knee_right = 0, elbow_frames = 0, elbow_right = 0;
+  for (size_t f = 0; f < clip_.truth.joints_in_world_m.size(); ++f) {
+    const Pose3D& truth = clip_.truth.joints_in_world_m[f];
+    const Pose3D& lifted = report_.poses_3d[f];
+    for (auto [knee, ankle] : {std::pair{kLeftKnee, kLeftAnkle}, std::pair{kRightKnee, kRightAnkle}}) {
+      if (truth[ankle].z - truth[knee].z < -0.15) {  // clearly bent backward in the truth
+        ++knee_frames;
+        knee_right += lifted[ankle].z < lifted[knee].z;
+      }
+    }
+    for (auto [elbow, wrist] : {std::pair{kLeftElbow, kLeftWrist}, std::pair{kRightElbow, kRightWrist}}) {
+      if (truth[wrist].z - truth[elbow].z > 0.12) {  // clearly flexed forward in the truth
+        ++elbow_frames;
+        elbow_right += lifted[wrist].z > lifted[elbow].z;
+      }
+    }
+  }
+  ASSERT_GT(knee_frames, 10);
+  ASSERT_GT(elbow_frames, 10);
+  EXPECT_GE(knee_right, 0.9 * knee_frames);
+  EXPECT_GE(elbow_right, 0.9 * elbow_frames);
+}
+
+TEST(VideoPipelineErrors, RefusesMissingAndTooShortInput) {
+  vid2rig::testing::ScratchFolder folder;
+  VideoConvertOptions options;
+  VideoConvertReport report;
+  options.input = (folder / "missing.mp4").string();
+  EXPECT_EQ(ConvertVideo(options, &report).error().kind, ErrorKind::kInput);
+  cv::imwrite((folder / "0000.png").string(), cv::Mat(120, 160, CV_8UC3, cv::Scalar(90, 90, 90)));
+  options.input = (folder / "%04d.png").string();
+  const auto one_frame = ConvertVideo(options, &report);
+  ASSERT_FALSE(one_frame);
+  EXPECT_EQ(one_frame.error().kind, ErrorKind::kInput);
+}
+
+TEST(VideoPipelineErrors, EmptySceneIsNoPerson) {
+  vid2rig::testing::ScratchFolder folder;
+  SynthOptions synth;
+  synth.width_px = 160;
+  synth.height_px = 120;
+  const cv::Mat room = MakeRoomBackground(synth);
+  for (int f = 0; f < 6; ++f) cv::imwrite(fmt::format("{}/{:04d}.png", folder.path().string(), f), room);
+  VideoConvertOptions options;
+  options.input = (folder / "%04d.png").string();
+  VideoConvertReport report;
+  const auto result = ConvertVideo(options, &report);
+  ASSERT_FALSE(result);
+  EXPECT_EQ(result.error().kind, ErrorKind::kNoPerson);
+}
+
+}  // namespace
+}  // namespace vid2rig
