@@ -132,13 +132,12 @@ cv::Mat RunGrabCut(const cv::Mat& frame_bgr, const cv::Mat& seed_labels, const c
   return full;
 }
 
-// Labels for grabCut from a coarse mask: sure foreground well inside it and wherever the background
-// model is sure (`strong`), probable foreground on it and on `likely` pixels near it, probable background
-// in a band around it, background beyond and wherever the pixel matches the background (`matches`).
-// grabCut's colour models then only decide the ambiguous pixels, so a busy background cannot pull
-// regions of itself into the person. Empty `strong`/`likely`/`matches` are ignored.
-cv::Mat SeedLabels(const cv::Mat& coarse, const cv::Mat& strong, const cv::Mat& likely, const cv::Mat& matches,
-                   int band_px) {
+// Labels for grabCut from a coarse mask: sure foreground well inside it, probable foreground on it and
+// on `likely` pixels near it, probable background in a band around it, background beyond it wherever
+// the pixel matches the background (`matches`). grabCut's colour models then decide only the ambiguous
+// pixels, so a busy background cannot pull regions of itself into the person, and the edge the blurred
+// distance widened is cut back to the colour edge. Empty `likely`/`matches` are ignored.
+cv::Mat SeedLabels(const cv::Mat& coarse, const cv::Mat& likely, const cv::Mat& matches, int band_px) {
   cv::Mat labels(coarse.size(), CV_8U, cv::Scalar(cv::GC_BGD));
   cv::Mat near_mask;
   cv::dilate(coarse, near_mask, Disk(band_px));
@@ -154,7 +153,6 @@ cv::Mat SeedLabels(const cv::Mat& coarse, const cv::Mat& strong, const cv::Mat& 
     labels.setTo(cv::GC_BGD, matches & ~coarse);
     labels.setTo(cv::GC_PR_BGD, matches & coarse);
   }
-  if (!strong.empty()) labels.setTo(cv::GC_FGD, strong & near_mask);
   return labels;
 }
 
@@ -368,10 +366,10 @@ Silhouette Segmenter::Segment(const cv::Mat& frame_bgr) {
     const cv::Mat distance = NoiseDistance(frame_bgr, s.model, o);
     cv::Mat mask = CleanMask(distance, o, &people);
     if (o.refine && cv::countNonZero(mask) >= min_area_px) {
-      const cv::Mat strong = distance > o.strong_threshold, likely = distance > 0.6 * o.weak_threshold;
+      const cv::Mat likely = distance > 0.6 * o.weak_threshold;
       const cv::Mat matches = distance < 1.0;
       const cv::Rect roi = PaddedBox(cv::boundingRect(mask), 0.15, frame_bgr.size());
-      cv::Mat refined = RunGrabCut(frame_bgr, SeedLabels(mask, strong, likely, matches, band_px), roi, o.refine_max_dimension_px,
+      cv::Mat refined = RunGrabCut(frame_bgr, SeedLabels(mask, likely, matches, band_px), roi, o.refine_max_dimension_px,
                                    o.refine_iterations);
       if (!refined.empty()) {
         cv::morphologyEx(refined, refined, cv::MORPH_OPEN, Disk(MorphologyRadius(frame_bgr.size())));
@@ -396,7 +394,7 @@ Silhouette Segmenter::Segment(const cv::Mat& frame_bgr) {
   cv::Mat mask;
   if (!s.previous_mask.empty() && cv::countNonZero(s.previous_mask) >= min_area_px) {
     const cv::Rect roi = PaddedBox(cv::boundingRect(s.previous_mask), 0.2, frame_bgr.size());
-    mask = RunGrabCut(frame_bgr, SeedLabels(s.previous_mask, {}, {}, {}, band_px * 2), roi, o.refine_max_dimension_px,
+    mask = RunGrabCut(frame_bgr, SeedLabels(s.previous_mask, {}, {}, band_px * 2), roi, o.refine_max_dimension_px,
                       o.refine_iterations);
     people = 1;
   }

@@ -3,7 +3,6 @@
 #include <random>
 
 #include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 namespace vid2rig {
@@ -103,9 +102,6 @@ TEST(Segmentation, PlateRecoversAFigureWithLowContrastLegs) {
   EXPECT_EQ(silhouette.people, 1);
   EXPECT_GT(MaskIoU(silhouette.mask, scene.truth), 0.9);
   EXPECT_GT(LegIoU(silhouette.mask, scene.truth), 0.85) << "the low-contrast legs were lost";
-  { SegmentationOptions o; o.refine = false; Segmenter s2(*model, o); auto c = s2.Segment(scene.frame);
-    printf("DEBUG coarse iou %.3f legs %.3f; refined legs %.3f area truth %d refined %d coarse %d\n", MaskIoU(c.mask, scene.truth), LegIoU(c.mask, scene.truth), LegIoU(silhouette.mask, scene.truth), cv::countNonZero(scene.truth), cv::countNonZero(silhouette.mask), cv::countNonZero(c.mask));
-    cv::Mat vis; cv::merge(std::vector<cv::Mat>{scene.truth, silhouette.mask, c.mask}, vis); cv::imwrite("/tmp/front/segtest.png", vis); cv::imwrite("/tmp/front/segtest_frame.png", scene.frame); }
   EXPECT_EQ(silhouette.box, cv::boundingRect(silhouette.mask));
 }
 
