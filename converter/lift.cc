@@ -112,7 +112,8 @@ glm::dvec3 Perpendicular(const glm::dvec3& v, const glm::dvec3& axis) {
 }
 
 // Angle-limit cost of a two-bone limb root -> mid -> end, with the body's forward and down directions.
-// Elbow: flexion 0-160 degrees toward the front; knee: 0-130 toward the back; hip: extension <= 15.
+// Elbow: flexion 0-160 degrees toward the front; knee: 0-130 toward the back; hip: extension <= 15;
+// shoulder: extension <= 60.
 double LimbCost(bool is_leg, const glm::dvec3& root, const glm::dvec3& mid, const glm::dvec3& end,
                 const glm::dvec3& forward, const glm::dvec3& down, const LiftOptions& o) {
   const glm::dvec3 upper = mid - root, lower = end - mid;
@@ -128,8 +129,13 @@ double LimbCost(bool is_leg, const glm::dvec3& root, const glm::dvec3& mid, cons
   } else {
     violation += flexion * std::max(0.0, -glm::dot(bend, forward));  // elbow bending backward
     violation += std::max(0.0, flexion - 160 * kDegree);
+    const double extension = std::atan2(-glm::dot(upper, forward), glm::dot(upper, down));
+    violation += std::max(0.0, extension - 60 * kDegree);  // shoulder extension, arm behind the back
   }
-  return o.angle_limit_weight * violation;
+  // Weak prior: arms and thighs work in front of the body more than behind it (a tie-breaker where the
+  // limits allow both, e.g. a straight arm reaching forward or back).
+  const double behind = ul < 1e-9 ? 0 : std::max(0.0, -glm::dot(upper, forward) / ul);
+  return o.angle_limit_weight * violation + o.prior_weight * behind;
 }
 
 struct Frames {

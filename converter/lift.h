@@ -14,8 +14,9 @@ struct LiftOptions {
   double max_sign_flip_dz_m = 0.03;  // a bone may change its depth sign only where |dz| is below this
   double angle_limit_weight = 1.0;   // cost per radian of joint-angle-limit violation
   double acceleration_weight = 20;   // cost per (m / frame^2)^2 of joint z acceleration (continuity)
-  double rigidity_weight = 1.0;      // cost per 5 cm RMS of the torso's departure from a rigid turn
-  double prior_weight = 0.2;         // weak prior: the torso leans forward rather than back
+  // Off by default: on the shared synthetic clips both made the result worse (docs/depth-and-tracking.md).
+  double rigidity_weight = 0;        // cost per 5 cm RMS of the torso's departure from a rigid turn
+  double prior_weight = 0;           // weak priors: torso leans forward, limbs in front of the body
   double hard_flip_cost = 1e3;       // a flip where |dz| is large (effectively forbidden)
   bool Check() const;
 };

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
+#include "converter/smoothing.h"
 #include "skeleton/anthropometry.h"
 
 namespace vid2rig {
@@ -154,7 +155,10 @@ TEST(Lift, SignsFollowASwingThroughTheImagePlaneAndIgnoreNoiseNearIt) {
   std::mt19937 rng(7);
   std::vector<Pose2D> image;
   for (const Pose3D& pose : truth) image.push_back(Project(pose, &rng, 0.5));
-  auto result = LiftSequenceDetailed(image, TruthScale(), Facing::kFront, {});
+  // As in the pipeline: 2D trajectories are smoothed before the lift, since |dz| amplifies noise near d = L.
+  SmoothPoses2D(&image, 30, {});
+  LiftOptions options;
+  auto result = LiftSequenceDetailed(image, TruthScale(), Facing::kFront, options);
   ASSERT_TRUE(result.has_value());
   int checked = 0, wrong = 0;
   for (size_t f = 0; f < truth.size(); ++f) {
@@ -163,7 +167,6 @@ TEST(Lift, SignsFollowASwingThroughTheImagePlaneAndIgnoreNoiseNearIt) {
     for (int j : {body::kLeftElbow, body::kLeftWrist, body::kRightWrist}) {
       const double true_dz = truth[f][j].z - truth[f][body::kParents[j]].z;
       const double lifted_dz = lifted[j].z - lifted[body::kParents[j]].z;
-      if (getenv("LIFT_DEBUG")) std::printf("f %zu j %d true %.3f lifted %.3f  |dz| %.3f\n", f, j, true_dz, lifted_dz, result->abs_dz_m[f][j]);
       // Near the image plane 0.5 px of noise is worth up to ~5 cm of |dz| per bone (d/dd sqrt(L^2 - d^2)).
       EXPECT_NEAR(lifted[j].z, TruthRelative(truth[f], j).z, 0.12) << "frame " << f << " joint " << j;
       if (std::abs(true_dz) < 0.06) continue;
@@ -246,10 +249,11 @@ TEST(Lift, SharedClipsFromTruth2D) {
       }
     }
     const BodyScale scale = EstimateBodyScale(image, truth["subject_height_m"].get<double>(), 0);
-    auto lifted = LiftSequence(image, scale, Facing::kFront, {});
+    LiftOptions options;
+    auto lifted = LiftSequence(image, scale, Facing::kFront, options);
     ASSERT_TRUE(lifted.has_value());
     // Also the sign-blind baseline (the paper's |dz|) to show what the sign rules buy.
-    auto detailed = LiftSequenceDetailed(image, scale, Facing::kFront, {});
+    auto detailed = LiftSequenceDetailed(image, scale, Facing::kFront, options);
     double pa = 0, z_error = 0, mpjpe = 0, pa_flat = 0, pa_unsigned = 0;
     for (size_t f = 0; f < world.size(); ++f) {
       pa += ProcrustesError((*lifted)[f], world[f]) / world.size();
@@ -274,7 +278,7 @@ TEST(Lift, SharedClipsFromTruth2D) {
                 "  (PA-MPJPE with z = 0: %.1f mm, with unsigned dz: %.1f mm)\n",
                 name, world.size(), scale.pixels_per_metre, truth["pixels_per_metre"].get<double>(), mpjpe * 1e3,
                 pa * 1e3, z_error * 1e3, pa_flat * 1e3, pa_unsigned * 1e3);
-    if (getenv("LIFT_DEBUG")) {
+    if (getenv("VID2RIG_LIFT_DETAIL")) {  // per-bone diagnosis
       for (int j = 1; j < body::kJointCount; ++j) {
         double true_l = 0, abs_err = 0;
         int sign_checked = 0, sign_wrong = 0;
@@ -290,7 +294,9 @@ TEST(Lift, SharedClipsFromTruth2D) {
       }
     }
     // walk-across is seen from the side, where facing front is not true: reported, not checked.
-    if (std::string(name) != "walk-across") EXPECT_LT(pa, 0.12) << name;
+    if (std::string(name) != "walk-across") {
+      EXPECT_LT(pa, 0.12) << name;
+    }
   }
 }
 

@@ -103,7 +103,7 @@ void DeriveTorsoJoints(Pose2D* pose) {
 }
 
 bool SilhouetteTip(const std::vector<cv::Point>& contour, cv::Point2f from_px, cv::Point2f direction,
-                   double cone_cos, double max_distance_px, cv::Point2f* tip_px) {
+                   double cone_cos, double max_distance_px, double max_offset_px, cv::Point2f* tip_px) {
   const float dl = Length(direction);
   if (dl < 1e-6f) return false;
   const cv::Point2f unit = direction / dl;
@@ -111,7 +111,8 @@ bool SilhouetteTip(const std::vector<cv::Point>& contour, cv::Point2f from_px, c
   for (const cv::Point& q : contour) {
     const cv::Point2f v = cv::Point2f(q) - from_px;
     const double d = Length(v);
-    if (d < 1 || d > max_distance_px || v.dot(unit) < cone_cos * d || d <= best) continue;
+    const double along = v.dot(unit), across = std::abs(v.x * unit.y - v.y * unit.x);
+    if (d < 1 || d > max_distance_px || along < cone_cos * d || across > max_offset_px || d <= best) continue;
     best = d;
     *tip_px = cv::Point2f(q);
   }
@@ -243,7 +244,10 @@ void JointTracker::ApplyExtremities(const cv::Mat& mask, Pose2D* pose) {
     if (end <= 0) continue;
     const double reach = (image_bone_max_px_[e.joint] + end) * (1 + options_.extremity_slack);
     cv::Point2f tip;
-    if (!SilhouetteTip(contour, p[e.parent], p[e.joint] - p[e.parent], options_.extremity_cone_cos, reach, &tip)) {
+    // Near the limb's own line, so that the other foot or the torso is not taken for this limb's end.
+    const double offset = std::max<double>(end, options_.extremity_tolerance_px * 2);
+    if (!SilhouetteTip(contour, p[e.parent], p[e.joint] - p[e.parent], options_.extremity_cone_cos, reach, offset,
+                       &tip)) {
       continue;
     }
     const float allowed = end * static_cast<float>(1 + options_.extremity_slack) +

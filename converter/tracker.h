@@ -86,8 +86,9 @@ class JointTracker {
 void DeriveTorsoJoints(Pose2D* pose);
 
 // Image positions of a joint's silhouette tip: the mask contour point farthest from `from_px` within the
-// cone of cosine `cone_cos` around `direction`, no farther than `max_distance_px`. False if none.
+// cone of cosine `cone_cos` around `direction`, no farther than `max_distance_px` from it and no farther
+// than `max_offset_px` from the line through it along `direction`. False if none.
 bool SilhouetteTip(const std::vector<cv::Point>& contour, cv::Point2f from_px, cv::Point2f direction,
-                   double cone_cos, double max_distance_px, cv::Point2f* tip_px);
+                   double cone_cos, double max_distance_px, double max_offset_px, cv::Point2f* tip_px);
 
 }  // namespace vid2rig
