@@ -1,13 +1,30 @@
 // converter/main.cc — the vid2rig program: the table of subcommands and the mapping of CLI errors.
 #include <cstdio>
+#include <cstdlib>
 
 #include <CLI/CLI.hpp>
+#include <opencv2/core/utils/logger.hpp>
 
 #include "converter/commands.h"
 #include "skeleton/status.h"
 
+namespace {
+
+// Our errors are one line each; OpenCV's and FFmpeg's own console noise would bury them. Set
+// VID2RIG_DEBUG=1 to see it. GStreamer is skipped: FFmpeg decodes every file we accept, and
+// GStreamer's fallback attempt on a bad file only adds warnings.
+void QuietenVideoLibraries() {
+  if (std::getenv("VID2RIG_DEBUG")) return;
+  setenv("OPENCV_FFMPEG_LOGLEVEL", "-8", /*overwrite=*/0);  // AV_LOG_QUIET
+  setenv("OPENCV_VIDEOIO_PRIORITY_GSTREAMER", "0", 0);
+  cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   using namespace vid2rig;
+  QuietenVideoLibraries();
   CLI::App app{"vid2rig: monocular video or mocap files to animated rigs (BVH, glTF, FBX)", "vid2rig"};
   app.footer(FormatsHelp());
   app.require_subcommand(1);

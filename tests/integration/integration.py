@@ -50,15 +50,12 @@ class Context:
         return os.path.join(self.shared_dir, "data", "mocap", name)
 
     def body_model_bvh(self):
-        """tests/data/body_model_walk.bvh, or while it is absent a small generated body-model clip."""
-        path = os.path.join(self.source_dir, "tests", "data", "body_model_walk.bvh")
-        if os.path.isfile(path):
-            return path
-        print(f"NOTE: {os.path.relpath(path, self.source_dir)} absent: using a generated 10-frame body-model clip")
+        """A body-model clip made by vid2rig itself: the bundled CMU walk mapped onto the 16-joint model."""
         os.makedirs(self.out("input"), exist_ok=True)  # not beside the outputs of the same stem
-        path = self.out(os.path.join("input", "body_model_generated.bvh"))
-        with open(path, "w") as f:
-            f.write(body_model_bvh_text())
+        path = self.out(os.path.join("input", "body_model_walk.bvh"))
+        if not os.path.isfile(path):
+            self.run([self.vid2rig, "convert", os.path.join(self.source_dir, "samples", "cmu_05_01.bvh"),
+                      "--body-model", "-o", path])
         return path
 
     # --- tools ----------------------------------------------------------------------------------
@@ -409,6 +406,49 @@ def fbx_without_blender(ctx):
         ctx.fail(f"vid2rig convert to .fbx without Blender left {', '.join(left)} behind")
 
 
+def cli_refusals(ctx):
+    """Bad input gets one clear line on stderr and its documented exit code; nothing is written, and an
+    existing output is never destroyed (docs/errors.md)."""
+    bvh = ctx.body_model_bvh()
+    ffmpeg = ctx.tool("ffmpeg")
+    empty_video = ctx.out("empty-room.mp4")  # a clip with nobody in it
+    ctx.run([ffmpeg, "-loglevel", "error", "-f", "lavfi", "-i", "color=c=gray:s=320x240:d=1", "-r", "10",
+             "-pix_fmt", "yuv420p", empty_video])
+    one_frame = ctx.out("one-frame.mp4")
+    ctx.run([ctx.vid2rig, "synth", bvh, "-o", one_frame, "--truth", ctx.out("one.truth.json"), "--frames", "1",
+             "--size", "320x240"])
+    with open(ctx.out("not-a-video.mp4"), "w") as f:
+        f.write("this is text\n")
+    open(ctx.out("empty.bvh"), "w").close()
+    precious = ctx.out("precious.bvh")
+    with open(precious, "w") as f:
+        f.write("precious\n")
+    cases = [
+        ("missing input", [ctx.out("missing.bvh"), "-o", ctx.out("a.bvh")], 3),
+        ("empty input", [ctx.out("empty.bvh"), "-o", ctx.out("a.bvh")], 3),
+        ("not a video", [ctx.out("not-a-video.mp4"), "-o", ctx.out("a.bvh")], 3),
+        ("one-frame clip", [one_frame, "-o", ctx.out("a.bvh")], 3),
+        ("no person in view", [empty_video, "-o", precious], 4),
+        ("unknown output format", [bvh, "-o", ctx.out("a.xyz")], 2),
+        ("no output", [bvh], 2),
+        ("missing output folder", [bvh, "-o", ctx.out("nowhere/a.bvh")], 5),
+        ("unwritable output", [bvh, "-o", "/proc/vid2rig-test.bvh"], 5),
+        ("bad option value", [bvh, "-o", ctx.out("a.bvh"), "--subject-height", "17"], 2),
+    ]
+    for label, args, code in cases:
+        result = ctx.run([ctx.vid2rig, "convert", *args], check=False, timeout=120)
+        lines = [l for l in result.stderr.splitlines() if l.strip()]
+        if result.returncode != code:
+            ctx.fail(f"{label}: exit {result.returncode}, expected {code}", lines[-3:])
+        if len(lines) != 1 or not lines[0].startswith("vid2rig: "):
+            ctx.fail(f"{label}: expected one 'vid2rig: ...' line on stderr", lines[:5])
+    left = [n for n in os.listdir(ctx.work_dir) if n.startswith(("a.", ".a.", ".precious"))]
+    if left:
+        ctx.fail(f"failed conversions left {', '.join(left)} behind")
+    if open(precious).read() != "precious\n":
+        ctx.fail("a failed conversion destroyed an existing output file")
+
+
 def cli_help(ctx):
     # validate reads no FBX, so its help need not name it.
     for args, formats in ((["--help"], FORMATS), (["convert", "--help"], FORMATS),
@@ -425,7 +465,7 @@ def cli_help(ctx):
 
 TESTS = {t.__name__: t for t in (khronos_validator_cmu_xia, blender_bvh_roundtrip, blender_glb_import,
                                  fbx_roundtrip, assimp_cli_reads_ours, validate_shared_files,
-                                 fbx_without_blender, cli_help)}
+                                 fbx_without_blender, cli_refusals, cli_help)}
 
 
 def main():
