@@ -77,6 +77,8 @@ Expected<Take> ReadVideo(const ConvertOptions& options) {
   video.facing = options.facing;
   video.background_path = options.background_path;
   video.video.fps_override = options.fps;
+  video.video.max_frames = options.max_frames;
+  video.video.max_dimension_px = options.max_dimension_px;
   if (options.smoothing == "none") video.smoothing.method = SmoothingMethod::kNone;
   if (options.smoothing == "oneeuro") video.smoothing.method = SmoothingMethod::kOneEuro;
   if (options.smoothing == "butterworth") video.smoothing.method = SmoothingMethod::kButterworth;
@@ -109,6 +111,8 @@ Status ConvertOptions::Check() const {
     return MakeError(ErrorKind::kUsage, fmt::format("--subject-height {} m is not a human height (0.5-2.6 m)", subject_height_m));
   }
   if (fps < 0 || fps > 1000 || !std::isfinite(fps)) return MakeError(ErrorKind::kUsage, "--fps must be in 0..1000");
+  if (max_frames < 2) return MakeError(ErrorKind::kUsage, "--max-frames must be at least 2");
+  if (max_dimension_px < 16) return MakeError(ErrorKind::kUsage, "--max-size must be at least 16 pixels");
   if (metres_per_unit < 0 || !std::isfinite(metres_per_unit)) return MakeError(ErrorKind::kUsage, "--input-scale must be positive");
   if (smoothing != "butterworth" && smoothing != "oneeuro" && smoothing != "none") {
     return MakeError(ErrorKind::kUsage, "--smooth must be butterworth, oneeuro or none");
@@ -162,6 +166,10 @@ void AddConvertCommand(CLI::App& app, int* exit_code) {
       ->check(CLI::IsMember({"front", "back", "auto"}))
       ->capture_default_str();
   cmd->add_option("--background", convert->background_path, "Video: clean background plate image");
+  cmd->add_option("--max-frames", convert->max_frames, "Video: the most frames to read (longer clips are refused)")
+      ->capture_default_str();
+  cmd->add_option("--max-size", convert->max_dimension_px, "Video: the largest frame width or height accepted, pixels")
+      ->capture_default_str();
   cmd->add_option("--smooth", convert->smoothing,
                   "Video: joint-track smoothing: butterworth (zero-lag, offline), oneeuro (streaming) or none")
       ->check(CLI::IsMember({"butterworth", "oneeuro", "none"}))

@@ -1,6 +1,7 @@
 // converter/convert_command.h — `vid2rig convert`: any supported input to every requested output.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,8 @@ struct ConvertOptions {
   std::string facing = "auto";       // video: front | back | auto
   std::string background_path;       // video: clean background plate
   std::string smoothing = "butterworth";  // video: butterworth | oneeuro | none
+  int64_t max_frames = 1'000'000;    // video: refuse to read more frames than this
+  int max_dimension_px = 8192;       // video: refuse frames wider or taller than this
 
   Status Check() const;
 };
