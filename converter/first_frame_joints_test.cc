@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 
+#include <fmt/core.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -252,6 +254,53 @@ TEST(FirstFrameJointsOnSharedClips, WorstTrackedJointWithinThreePercent) {
     std::printf("[ first frame ] %-17s background %-16s worst joint %-15s %.2f %% of max(w, h)\n", clip,
                 model->method.c_str(), worst_joint.c_str(), 100 * worst);
     EXPECT_LT(worst, 0.03) << worst_joint;
+  }
+}
+
+
+// The real Pose2Sim balancing clips against the projected .trc markers (tests/bench/pose2sim_truth.py
+// writes the truth; the test makes it when /usr/bin/python3 is there). Reports the first frame's worst
+// joint; the requirement is only that a person is found and placed.
+TEST(FirstFrameJointsOnPose2Sim, ReportsWorstJoint) {
+  const std::filesystem::path dir = std::filesystem::path(VID2RIG_SHARED_DIR) / "data" / "video" / "pose2sim-balancing";
+  if (!std::filesystem::exists(dir)) GTEST_SKIP() << "../shared absent: " << dir;
+  struct Clip { const char* name; const char* calibration_name; Facing facing; bool plate; };
+  for (const Clip& clip : {Clip{"cam03", "cam_03", Facing::kBack, true}, Clip{"cam01", "cam_01", Facing::kFront, false}}) {
+    SCOPED_TRACE(clip.name);
+    auto video = VideoSource::Open((dir / (std::string(clip.name) + ".mp4")).string(), {});
+    ASSERT_TRUE(video.has_value()) << video.error().message;
+    const std::filesystem::path truth_path = std::filesystem::temp_directory_path() / (std::string("vid2rig-") + clip.name + ".truth.json");
+    const std::string command = fmt::format("/usr/bin/python3 {}/tests/bench/pose2sim_truth.py {} {} {} {} {} {} {} >/dev/null",
+                                            VID2RIG_SOURCE_DIR, (dir / "S00_P00_T01_BalancingTrial_0-100.trc").string(),
+                                            (dir / "Calib_qualisys.toml").string(), clip.calibration_name, video->width(),
+                                            video->height(), truth_path.string(), clip.facing == Facing::kBack ? "back" : "front");
+    if (std::system(command.c_str()) != 0) GTEST_SKIP() << "cannot make the truth: " << command;
+    SegmentationOptions options;
+    options.max_background_samples = 9;  // fast; the pipeline uses more
+    const auto samples = video->Sample(options.max_background_samples);
+    ASSERT_TRUE(samples.has_value());
+    const auto model = clip.plate ? BackgroundFromPlate(cv::imread((dir / "cam03_background.png").string()), *samples, options)
+                                  : BackgroundFromSamples(*samples, options);
+    ASSERT_TRUE(model.has_value()) << model.error().message;
+    Segmenter segmenter(*model, options);
+    cv::Mat frame;
+    ASSERT_TRUE(video->Read(&frame));
+    const Silhouette silhouette = segmenter.Segment(frame);
+    ASSERT_TRUE(silhouette.found);
+    const FrameUsability usability = AssessFirstFrame(silhouette.mask, {});
+    const auto pose = LocateFirstFrameJoints(silhouette.mask, clip.facing, {});
+    ASSERT_TRUE(pose.has_value()) << pose.error().message;
+    const nlohmann::json truth = nlohmann::json::parse(std::ifstream(truth_path));
+    const double scale = std::max(frame.cols, frame.rows);
+    double worst = 0;
+    std::string worst_joint;
+    for (const body::Joint j : body::kTrackedJoints) {
+      const auto& t = truth["frames"][0]["2d"][static_cast<int>(j)];
+      const double e = cv::norm(cv::Point2d(pose->joint_in_image_px[j]) - cv::Point2d(t[0].get<double>(), t[1].get<double>())) / scale;
+      if (e > worst) worst = e, worst_joint = std::string(body::kFileNames[j]);
+    }
+    std::printf("[ pose2sim    ] %s frame 0 background %-16s usable %d (%s) worst joint %-15s %.2f %% of max(w, h)\n",
+                clip.name, model->method.c_str(), usability.usable, usability.reason.c_str(), worst_joint.c_str(), 100 * worst);
   }
 }
 

@@ -212,7 +212,10 @@ cv::Mat NoiseDistance(const cv::Mat& frame_bgr, const BackgroundModel& model, co
   return distance;
 }
 
-cv::Mat CleanMask(const cv::Mat& distance, const SegmentationOptions& options, int* people) {
+namespace {
+
+// Weak pixels (distance > weak_threshold) connected to strong ones.
+cv::Mat Hysteresis(const cv::Mat& distance, const SegmentationOptions& options) {
   const cv::Mat strong = distance > options.strong_threshold;
   const cv::Mat weak = distance > options.weak_threshold;
   cv::Mat labels;
@@ -231,6 +234,13 @@ cv::Mat CleanMask(const cv::Mat& distance, const SegmentationOptions& options, i
     uint8_t* m = mask.ptr<uint8_t>(y);
     for (int x = 0; x < mask.cols; ++x) m[x] = (l[x] > 0 && seeded[l[x]]) ? 255 : 0;
   }
+  return mask;
+}
+
+}  // namespace
+
+cv::Mat CleanMask(const cv::Mat& distance, const SegmentationOptions& options, int* people) {
+  cv::Mat mask = Hysteresis(distance, options);
   const int r = MorphologyRadius(mask.size());
   cv::morphologyEx(mask, mask, cv::MORPH_OPEN, Disk(r));
   cv::morphologyEx(mask, mask, cv::MORPH_CLOSE, Disk(2 * r));
@@ -294,15 +304,41 @@ Expected<BackgroundModel> BackgroundFromSamples(const std::vector<cv::Mat>& samp
   model.noise_sigma = cv::Mat(size, CV_32FC3, cv::Scalar(sigma[0], sigma[1], sigma[2]));
 
   // A person who stays in place is absorbed by the median: then most samples show no person-sized blob.
+  // One who stays near a place leaves a ghost: pixels that many samples see as foreground.
   const double min_area_px = options.min_person_area * size.area();
   int with_person = 0;
-  for (const cv::Mat* s : used) {
-    const cv::Mat blob = CleanMask(NoiseDistance(*s, model, options), options, nullptr);
-    if (cv::countNonZero(blob) >= min_area_px) ++with_person;
+  cv::Mat ghost;
+  double ghost_share = 0;
+  {
+    double blob_area_sum = 0;
+    cv::Mat frequency = cv::Mat::zeros(size, CV_16U);
+    for (const cv::Mat* s : used) {
+      const cv::Mat blob = CleanMask(NoiseDistance(*s, model, options), options, nullptr);
+      const int area = cv::countNonZero(blob);
+      if (area < min_area_px) continue;
+      ++with_person;
+      blob_area_sum += area;
+      cv::add(frequency, cv::Scalar(1), frequency, blob);
+    }
+    if (with_person > 0) {
+      ghost = frequency >= std::max(3.0, options.ghost_min_frequency * used.size());
+      ghost_share = cv::countNonZero(ghost) * with_person / blob_area_sum;
+    }
+    // A walking person covers each pixel in a few samples; a ghost is a good part of a person's area.
+    if (ghost_share <= 0.2) ghost.release();
+    else cv::dilate(ghost, ghost, Disk(2 * MorphologyRadius(size)));
   }
   const double moving_fraction = double(with_person) / used.size();
+  if (!ghost.empty()) {
+    model.ghost = ghost;
+    model.note = fmt::format("the person stays near one place: the temporal median holds their ghost over {:.0f} % "
+                             "of a silhouette's area; segmenting there with a people detector + grabCut; pass "
+                             "--background PLATE.png for a better result",
+                             100.0 * ghost_share);
+  }
   if (moving_fraction < options.min_moving_fraction) {
     model.method = "none";
+    model.ghost.release();
     model.note = fmt::format("the person stays in place (seen against the median in {} of {} sampled frames): "
                              "the temporal median would contain them; segmenting without a background "
                              "(people detector + grabCut); pass --background PLATE.png for a better result",
@@ -321,8 +357,13 @@ struct Segmenter::State {
   BackgroundModel model;
   SegmentationOptions options;
   cv::Ptr<cv::BackgroundSubtractorMOG2> mog2;
-  cv::Mat previous_mask;  // for the detector-free method
+  cv::Mat previous_mask;  // for the detector-free method and around a ghost; working size
+  int previous_people = 0;
   std::unique_ptr<cv::HOGDescriptor> hog;
+  BackgroundModel working;  // the model at the working size
+  Silhouette SegmentWorking(const cv::Mat& frame_bgr);
+  cv::Mat SegmentAroundGhost(const cv::Mat& frame_bgr, int* people);
+  bool Detect(const cv::Mat& frame_bgr, const cv::Mat& evidence, cv::Rect* box, int* people);
 };
 
 Segmenter::Segmenter(BackgroundModel model, const SegmentationOptions& options) : state_(std::make_unique<State>()) {
@@ -337,33 +378,50 @@ const BackgroundModel& Segmenter::model() const { return state_->model; }
 
 namespace {
 
-// The largest HOG person box in the frame (frame pixels), searched on a copy scaled to <= 640 px.
-bool DetectPerson(cv::HOGDescriptor* hog, const cv::Mat& frame_bgr, cv::Rect* box, int* people) {
+// HOG person boxes in the frame (frame pixels), searched on a copy scaled to <= 640 px.
+std::vector<cv::Rect> DetectPeople(cv::HOGDescriptor* hog, const cv::Mat& frame_bgr) {
   const double scale = std::min(1.0, 640.0 / std::max(frame_bgr.cols, frame_bgr.rows));
   cv::Mat small;
   cv::resize(frame_bgr, small, cv::Size(), scale, scale, cv::INTER_AREA);
   std::vector<cv::Rect> found;
   std::vector<double> weights;
   hog->detectMultiScale(small, found, weights, 0, cv::Size(8, 8), cv::Size(16, 16), 1.05, 2);
-  if (found.empty()) return false;
-  const auto best = std::max_element(found.begin(), found.end(), [](const cv::Rect& a, const cv::Rect& b) { return a.area() < b.area(); });
-  *people = static_cast<int>(found.size());
-  *box = cv::Rect(cv::Point(best->x / scale, best->y / scale), cv::Size(best->width / scale, best->height / scale)) &
-         cv::Rect(0, 0, frame_bgr.cols, frame_bgr.rows);
-  return box->area() > 0;
+  std::vector<cv::Rect> boxes;
+  for (const cv::Rect& f : found) {
+    const cv::Rect box = cv::Rect(cv::Point(f.x / scale, f.y / scale), cv::Size(f.width / scale, f.height / scale)) &
+                         cv::Rect(0, 0, frame_bgr.cols, frame_bgr.rows);
+    if (box.area() > 0) boxes.push_back(box);
+  }
+  return boxes;
+}
+
+// The box with the most `evidence` pixels (CV_8U; empty: the largest box).
+bool BestBox(const std::vector<cv::Rect>& boxes, const cv::Mat& evidence, cv::Rect* best) {
+  double best_score = 0;
+  for (const cv::Rect& box : boxes) {
+    const double score = evidence.empty() ? box.area() : cv::countNonZero(evidence(box));
+    if (score > best_score) best_score = score, *best = box;
+  }
+  return best_score > 0;
 }
 
 }  // namespace
 
-Silhouette Segmenter::Segment(const cv::Mat& frame_bgr) {
-  State& s = *state_;
+Silhouette Segmenter::State::SegmentWorking(const cv::Mat& frame_bgr) {
+  State& s = *this;
   const SegmentationOptions& o = s.options;
   const double min_area_px = o.min_person_area * frame_bgr.total();
   const int band_px = std::max(3, MorphologyRadius(frame_bgr.size()) * 4);
   Silhouette out;
   int people = 0;
-  if (s.model.method == "plate" || s.model.method == "temporal median") {
-    const cv::Mat distance = NoiseDistance(frame_bgr, s.model, o);
+  if (s.working.method == "temporal median" && !s.working.ghost.empty()) {
+    cv::Mat mask = SegmentAroundGhost(frame_bgr, &people);
+    FinishSilhouette(std::move(mask), people, "temporal median + people detector (ghost)", min_area_px, &out);
+    if (!out.found) s.previous_mask.release();
+    return out;
+  }
+  if (s.working.method == "plate" || s.working.method == "temporal median") {
+    const cv::Mat distance = NoiseDistance(frame_bgr, s.working, o);
     cv::Mat mask = CleanMask(distance, o, &people);
     if (o.refine && cv::countNonZero(mask) >= min_area_px) {
       const cv::Mat likely = distance > 0.6 * o.weak_threshold;
@@ -378,10 +436,10 @@ Silhouette Segmenter::Segment(const cv::Mat& frame_bgr) {
         if (MaskIoU(refined, mask) > 0.7) mask = refined;
       }
     }
-    FinishSilhouette(std::move(mask), people, s.model.method, min_area_px, &out);
+    FinishSilhouette(std::move(mask), people, s.working.method, min_area_px, &out);
     return out;
   }
-  if (s.model.method == "mog2") {
+  if (s.working.method == "mog2") {
     cv::Mat foreground;
     s.mog2->apply(frame_bgr, foreground);
     cv::Mat distance;
@@ -399,12 +457,8 @@ Silhouette Segmenter::Segment(const cv::Mat& frame_bgr) {
     people = 1;
   }
   if (mask.empty() || cv::countNonZero(mask) < min_area_px) {
-    if (!s.hog) {
-      s.hog = std::make_unique<cv::HOGDescriptor>();
-      s.hog->setSVMDetector(cv::HOGDescriptor::getDefaultPeopleDetector());
-    }
     cv::Rect box;
-    if (DetectPerson(s.hog.get(), frame_bgr, &box, &people)) {
+    if (s.Detect(frame_bgr, {}, &box, &people)) {
       cv::Mat labels(frame_bgr.size(), CV_8U, cv::Scalar(cv::GC_BGD));
       labels(box).setTo(cv::GC_PR_FGD);
       // The central column of an upright person's box is almost surely the person.
@@ -422,6 +476,118 @@ Silhouette Segmenter::Segment(const cv::Mat& frame_bgr) {
   }
   s.previous_mask = mask;
   FinishSilhouette(std::move(mask), people, "none (people detector + grabCut)", min_area_px, &out);
+  return out;
+}
+
+
+bool Segmenter::State::Detect(const cv::Mat& frame_bgr, const cv::Mat& evidence, cv::Rect* box, int* people) {
+  if (!hog) {
+    hog = std::make_unique<cv::HOGDescriptor>();
+    hog->setSVMDetector(cv::HOGDescriptor::getDefaultPeopleDetector());
+  }
+  const std::vector<cv::Rect> boxes = DetectPeople(hog.get(), frame_bgr);
+  *people = static_cast<int>(boxes.size());
+  return BestBox(boxes, evidence, box);
+}
+
+// Outside the ghost the colour distance decides as with a plate. Inside it the person is looked for
+// where they were in the previous frame (or where the people detector puts them), and grabCut's colour
+// models, learned from the sure person and sure scene around, label the ghost's pixels.
+cv::Mat Segmenter::State::SegmentAroundGhost(const cv::Mat& frame_bgr, int* people) {
+  const SegmentationOptions& o = options;
+  const cv::Mat& ghost = working.ghost;
+  const int r = MorphologyRadius(frame_bgr.size());
+  cv::Mat distance = NoiseDistance(frame_bgr, working, o);
+  distance.setTo(0, ghost);
+  cv::Mat outside = Hysteresis(distance, o);
+  cv::morphologyEx(outside, outside, cv::MORPH_OPEN, Disk(r));
+
+  cv::Mat region = cv::Mat::zeros(frame_bgr.size(), CV_8U), sure = cv::Mat::zeros(frame_bgr.size(), CV_8U);
+  if (!previous_mask.empty()) {
+    const cv::Rect box = cv::boundingRect(previous_mask);
+    const int reach = std::max(2, static_cast<int>(0.06 * box.height));
+    cv::dilate(previous_mask, region, Disk(reach));
+    cv::erode(previous_mask, sure, Disk(reach));
+    *people = previous_people;
+  } else {
+    // The person is where the ghost is (someone standing still elsewhere is part of the median).
+    cv::Rect box;
+    if (Detect(frame_bgr, ghost, &box, people)) {
+      region(box).setTo(255);
+      region &= ghost;
+      // The central column of an upright person's box is almost surely the person.
+      const cv::Rect core(box.x + box.width * 2 / 5, box.y + box.height / 5, std::max(1, box.width / 5), box.height * 3 / 5);
+      sure(core & cv::Rect(0, 0, frame_bgr.cols, frame_bgr.rows)).setTo(255);
+      sure &= ghost;
+    } else {
+      region = ghost.clone();
+      *people = 1;
+    }
+  }
+  // Scene pixels the person's limbs reach out into, connected to the region.
+  cv::Mat labels_cc;
+  const std::vector<int> areas = BlobAreas(outside, &labels_cc);
+  std::vector<uint8_t> touches(areas.size(), 0);
+  for (int y = 0; y < region.rows; ++y) {
+    const int* l = labels_cc.ptr<int>(y);
+    const uint8_t* g = region.ptr<uint8_t>(y);
+    for (int x = 0; x < region.cols; ++x) {
+      if (l[x] > 0 && g[x]) touches[l[x]] = 1;
+    }
+  }
+  cv::Mat limbs(region.size(), CV_8U);
+  for (int y = 0; y < region.rows; ++y) {
+    const int* l = labels_cc.ptr<int>(y);
+    uint8_t* m = limbs.ptr<uint8_t>(y);
+    for (int x = 0; x < region.cols; ++x) m[x] = (l[x] > 0 && touches[l[x]]) ? 255 : 0;
+  }
+  cv::Mat labels(frame_bgr.size(), CV_8U, cv::Scalar(cv::GC_BGD));
+  labels.setTo(cv::GC_PR_BGD, ghost | (distance >= 1.0));
+  labels.setTo(cv::GC_PR_FGD, (ghost & region) | limbs);
+  cv::Mat inner_limbs;
+  cv::erode(limbs, inner_limbs, Disk(2 * r));
+  labels.setTo(cv::GC_FGD, sure | (inner_limbs & (distance > o.strong_threshold)));
+  const cv::Rect roi = PaddedBox(cv::boundingRect(region | limbs), 0.1, frame_bgr.size());
+  cv::Mat mask = RunGrabCut(frame_bgr, labels, roi, o.refine_max_dimension_px, o.refine_iterations + 1);
+  if (mask.empty()) mask = region & (ghost | limbs);
+  cv::morphologyEx(mask, mask, cv::MORPH_OPEN, Disk(r));
+  mask = LargestBlobFilled(mask);
+  previous_mask = mask;
+  previous_people = std::max(1, *people);
+  return mask;
+}
+
+Silhouette Segmenter::Segment(const cv::Mat& frame_bgr) {
+  State& s = *state_;
+  const double scale = std::min(1.0, double(s.options.max_working_dimension_px) / std::max(frame_bgr.cols, frame_bgr.rows));
+  if (scale >= 1) {
+    if (s.working.method.empty()) s.working = s.model;
+    return s.SegmentWorking(frame_bgr);
+  }
+  cv::Mat small;
+  cv::resize(frame_bgr, small, cv::Size(), scale, scale, cv::INTER_AREA);
+  if (s.working.method.empty()) {
+    // The model at the working size; the noise level measured at full size is kept (a slight
+    // overestimate after downscaling: conservative thresholds).
+    s.working = s.model;
+    if (!s.model.background_bgr.empty()) {
+      if (s.model.background_bgr.size() != frame_bgr.size()) {
+        Silhouette none;
+        none.mask = cv::Mat::zeros(frame_bgr.size(), CV_8U);
+        return none;
+      }
+      cv::resize(s.model.background_bgr, s.working.background_bgr, small.size(), 0, 0, cv::INTER_AREA);
+      cv::resize(s.model.noise_sigma, s.working.noise_sigma, small.size(), 0, 0, cv::INTER_NEAREST);
+      if (!s.model.ghost.empty()) cv::resize(s.model.ghost, s.working.ghost, small.size(), 0, 0, cv::INTER_NEAREST);
+    }
+  }
+  Silhouette out = s.SegmentWorking(small);
+  if (!out.mask.empty()) {
+    cv::Mat full;
+    cv::resize(out.mask, full, frame_bgr.size(), 0, 0, cv::INTER_LINEAR);
+    out.mask = full > 127;
+  }
+  if (out.found) out.box = cv::boundingRect(out.mask);
   return out;
 }
 

@@ -32,6 +32,10 @@ struct SegmentationOptions {
   double shadow_max_chroma = 0.04;     // ...with nearly the background's chromaticity
   double min_person_area = 0.002;      // smallest person, fraction of the frame area
   double min_moving_fraction = 0.5;    // a median background needs the person away from home this often
+  // A pixel that is foreground in at least this share of the sampled frames is one the person covers
+  // most of the time: the median there holds their ghost, not the scene.
+  double ghost_min_frequency = 0.4;
+  int max_working_dimension_px = 1280; // larger frames are segmented downscaled, the mask scaled back
   bool refine = true;                  // grabCut refinement of the coarse mask
   int refine_max_dimension_px = 480;   // grabCut runs on a downscaled region of interest
   int refine_iterations = 2;
@@ -39,7 +43,8 @@ struct SegmentationOptions {
     return max_background_samples >= 3 && blur_sigma_px >= 0 && strong_threshold > weak_threshold &&
            weak_threshold > 0 && shadow_min_brightness > 0 && shadow_min_brightness < shadow_max_brightness &&
            shadow_max_brightness <= 1 && shadow_max_chroma >= 0 && min_person_area > 0 && min_person_area < 1 &&
-           min_moving_fraction >= 0 && min_moving_fraction <= 1 && refine_max_dimension_px >= 64 &&
+           min_moving_fraction >= 0 && min_moving_fraction <= 1 && ghost_min_frequency > 0 && ghost_min_frequency < 1 &&
+           max_working_dimension_px >= 128 && refine_max_dimension_px >= 64 &&
            refine_iterations >= 1;
   }
 };
@@ -48,6 +53,10 @@ struct BackgroundModel {
   cv::Mat background_bgr;  // CV_8UC3; empty for "mog2" and "none"
   cv::Mat noise_sigma;     // CV_32FC3, per pixel and channel, of the blurred frame minus the background
   std::string method;      // "plate" | "temporal median" | "mog2" | "none"
+  // "temporal median" only, CV_8U 0/255 or empty: where the person stayed so long that the median shows
+  // them (their ghost). There the background is unknown: the people detector, the previous frame's mask
+  // and grabCut's colour models decide instead of the colour distance.
+  cv::Mat ghost;
   std::string note;        // why a method was chosen or what to watch for; empty when all is well
 };
 
@@ -56,7 +65,8 @@ struct BackgroundModel {
 Expected<BackgroundModel> BackgroundFromPlate(const cv::Mat& plate_bgr, const std::vector<cv::Mat>& samples,
                                               const SegmentationOptions& options);
 // Temporal median of frames spread across the clip. When the person stays in place (they would become
-// part of the background) the model comes back with method "none" and a note saying so.
+// part of the background) the model comes back with method "none" and a note saying so; when they
+// stay near one place (balancing, turning) the median keeps a ghost of them, returned in `ghost`.
 Expected<BackgroundModel> BackgroundFromSamples(const std::vector<cv::Mat>& samples, const SegmentationOptions& options);
 // For a live camera: MOG2, learning as frames come.
 BackgroundModel AdaptiveBackground();

@@ -1,13 +1,19 @@
 #!/usr/bin/python3
 """Turn the Pose2Sim balancing trial's 3D markers into a vid2rig truth file for one camera.
 
-pose2sim_truth.py TRC CALIB.toml CAM_NAME VIDEO_W VIDEO_H OUT.truth.json
+pose2sim_truth.py TRC CALIB.toml CAM_NAME VIDEO_W VIDEO_H OUT.truth.json [front|back]
 
 The .trc holds markers triangulated from the trial's four calibrated cameras (metres, Y up). Each of
 our 14 tracked joints takes the marker of the same name (Head for the head); abdomen and chest, which
 the markers lack, are derived as vid2rig does (navel and chest heights on the hip-centre/neck line).
 "2d" is the projection into the camera, as shared/data/README.md says: calibration world (x, y, z) =
 (Z, X, Y) of the .trc, then a pinhole with the camera's rvec/tvec, matrix and (k1, k2, p1, p2).
+"3d" is in the frame vid2rig writes for this camera when front or back is given (the .trc's frame
+otherwise): the camera's own axes, x image right, y image up, z toward the camera (front: the subject
+faces the camera, so its left is on the image's right) or turned 180 deg about y (back). A monocular
+converter cannot know the camera's roll and pitch, so this is what it can recover; hip-centred MPJPE
+and the flat z = 0 baseline then measure depth along the camera's axis. The first frame's hip centre
+is at x = z = 0 and its lower ankle at y = 0.
 """
 import json
 import math
@@ -30,7 +36,6 @@ CHEST_T = (0.720 - 0.530) / (0.818 - 0.530)
 
 def read_trc(path):
     lines = open(path).read().splitlines()
-    names = lines[3].split("\t")[2::3]
     names = [n for n in lines[3].split("\t")[2:] if n]
     rate = float(lines[2].split("\t")[0])
     frames = []
@@ -66,10 +71,26 @@ def project(points_calib, cam):
     return np.stack([K[0, 0] * xd + K[0, 2], K[1, 1] * yd + K[1, 2]], axis=1)
 
 
+def world_from_trc(cam, facing):
+    """(R, t): the converter's world for this camera from .trc coordinates, p_world = R p_trc + t."""
+    calib_from_trc = np.array([[0, 0, 1], [1, 0, 0], [0, 1, 0]], dtype=float)  # calibration (x, y, z) = (Z, X, Y)
+    world_from_camera = np.diag([1, -1, -1]) if facing == "front" else np.diag([-1, -1, 1])
+    R = world_from_camera @ rodrigues(np.array(cam["rotation"])) @ calib_from_trc
+    return R, world_from_camera @ np.array(cam["translation"])
+
+
 def main():
     trc, calib, cam_name, width, height, out = sys.argv[1:7]
+    facing = sys.argv[7] if len(sys.argv) > 7 else None
+    if facing not in (None, "front", "back"):
+        sys.exit("facing must be front or back")
     rate, frames = read_trc(trc)
     cam = tomllib.load(open(calib, "rb"))[cam_name]
+    R, t = world_from_trc(cam, facing) if facing else (np.eye(3), np.zeros(3))
+    if facing:  # first frame: hip centre at x = z = 0, lower ankle on y = 0
+        first = {n: R @ v + t for n, v in frames[0].items()}
+        hip = 0.5 * (first["LHip"] + first["RHip"])
+        t = t - np.array([hip[0], min(first["LAnkle"][1], first["RAnkle"][1]), hip[2]])
     truth = {"fps": rate, "width": int(width), "height": int(height), "camera": "perspective",
              "subject_height_m": 1.72, "joints": JOINTS, "start_frames": 0, "lead_in_frames": 0, "frames": []}
     for markers in frames:
@@ -80,7 +101,8 @@ def main():
         xyz = np.array([p[j] for j in JOINTS])
         calib_xyz = xyz[:, [2, 0, 1]]  # calibration world = (Z, X, Y) of the .trc
         uv = project(calib_xyz, cam)
-        truth["frames"].append({"2d": uv.round(3).tolist(), "3d": xyz.round(5).tolist()})
+        world = xyz @ R.T + t
+        truth["frames"].append({"2d": uv.round(3).tolist(), "3d": world.round(5).tolist()})
     json.dump(truth, open(out, "w"))
 
 

@@ -1,0 +1,114 @@
+// Accuracy regression: small clips rendered from the bundled CMU 05_01 walk (samples/), converted by the
+// whole video pipeline and scored like the accuracy report (tests/bench/accuracy.py, docs/accuracy.md).
+// Each bound is the level measured when the test was written plus a stated margin, so a change that makes
+// the tracker or the depth recovery clearly worse fails here before it shows in the report. When a
+// change makes a clip better, lower its bound (and update the measured value in the comment).
+#include <filesystem>
+#include <fstream>
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "converter/eval.h"
+#include "converter/synth.h"
+#include "converter/video_pipeline.h"
+#include "exporters/registry.h"
+#include "exporters/test_files.h"
+
+namespace vid2rig {
+namespace {
+
+std::filesystem::path SampleMocap() { return std::filesystem::path(VID2RIG_SOURCE_DIR) / "samples" / "cmu_05_01.bvh"; }
+
+struct Bounds {
+  double err2d_mean_pct;
+  double err2d_p95_pct;
+  double pa_mpjpe_mm;
+};
+
+// Renders the sample mocap with `synth` as a lossless PNG sequence plus its plate, converts it with the
+// plate and --facing front, and scores the pipeline's own 2D and 3D joints.
+Expected<EvalReport> RenderConvertScore(const SynthOptions& synth, const std::filesystem::path& folder) {
+  Expected<Take> mocap = ImportFile(SampleMocap(), ImportOptions{});
+  if (!mocap) return std::unexpected(mocap.error());
+  Expected<Take> take = MakeSynthTake(*mocap, synth);
+  if (!take) return std::unexpected(take.error());
+  const SynthRenderer renderer(synth, MakeRoomBackground(synth));
+  SynthTruth truth = MakeSynthTruthHeader(synth, renderer.camera());
+  const std::string plate = (folder / "plate.png").string();
+  cv::imwrite(plate, renderer.BackgroundPlate());
+  const Status rendered = RenderSynthTake(*take, renderer, [&](const SynthFrame& frame) -> Status {
+    cv::imwrite(fmt::format("{}/{:04d}.png", folder.string(), frame.index), frame.image_bgr);
+    truth.joints_in_image_px.push_back(frame.joints_in_image_px);
+    truth.joints_in_world_m.push_back(frame.joints_in_world_m);
+    return {};
+  });
+  if (!rendered) return std::unexpected(rendered.error());
+
+  VideoConvertOptions options;
+  options.input = (folder / "%04d.png").string();
+  options.facing = "front";
+  options.background_path = plate;
+  options.subject_height_m = synth.subject_height_m;
+  VideoConvertReport report;
+  Expected<Take> converted = ConvertVideo(options, &report);
+  if (!converted) return std::unexpected(converted.error());
+
+  EvalResult result;
+  result.fps = synth.fps;
+  result.joints_in_world_m = report.poses_3d;
+  for (const Pose2D& pose : report.poses_2d) {
+    JointsInImage joints;
+    for (int j = 0; j < body::kJointCount; ++j) joints[j] = cv::Point2d(pose.joint_in_image_px[j]);
+    result.joints_in_image_px.push_back(joints);
+  }
+  return Evaluate(truth, result);
+}
+
+void ExpectWithin(const SynthOptions& synth, const Bounds& bounds) {
+  if (!std::filesystem::exists(SampleMocap())) GTEST_SKIP() << "samples/cmu_05_01.bvh absent";
+  vid2rig::testing::ScratchFolder folder;
+  Expected<EvalReport> scores = RenderConvertScore(synth, folder.path());
+  ASSERT_TRUE(scores) << scores.error().message;
+  ASSERT_TRUE(scores->has_2d && scores->has_3d);
+  EXPECT_EQ(scores->frames_result, scores->frames_truth);
+  EXPECT_LT(scores->err2d_mean_pct, bounds.err2d_mean_pct);
+  EXPECT_LT(scores->err2d_p95_pct, bounds.err2d_p95_pct);
+  EXPECT_LT(scores->pa_mpjpe_mm, bounds.pa_mpjpe_mm);
+  // For the record when a bound is tuned: the measured values.
+  std::printf("measured: 2D mean %.2f %%, p95 %.2f %%, first frame %.2f %%, PA-MPJPE %.1f mm, MPJPE %.1f mm\n",
+              scores->err2d_mean_pct, scores->err2d_p95_pct, scores->err2d_first_frame_max_pct, scores->pa_mpjpe_mm,
+              scores->mpjpe_mm);
+}
+
+SynthOptions SmallClip(int frames) {
+  SynthOptions synth;
+  synth.width_px = 480;
+  synth.height_px = 360;
+  synth.max_frames = frames;
+  return synth;
+}
+
+// Bounds: the value measured on 2026-12-14 (vision pipeline of commit a9b7477 plus work in progress)
+// plus 20 %, enough for platform noise in OpenCV's float code, not for a real regression.
+TEST(AccuracyRegression, OrthographicFrontalWalk) {
+  SynthOptions synth = SmallClip(60);
+  synth.arm_angle_deg = 20;
+  // Measured: 2D mean 2.59 %, p95 9.78 %, PA-MPJPE 139.8 mm (first frame 3.85 %, MPJPE 184.1 mm).
+  ExpectWithin(synth, {.err2d_mean_pct = 3.1, .err2d_p95_pct = 11.7, .pa_mpjpe_mm = 168});
+}
+
+TEST(AccuracyRegression, PerspectiveYawedWalkWithRaisedArms) {
+  SynthOptions synth = SmallClip(60);
+  synth.camera = SynthCameraKind::kPerspective;
+  synth.distance_m = 4.5;
+  synth.yaw_deg = 15;
+  synth.arm_angle_deg = 45;
+  synth.seed = 7;
+  // Measured: 2D mean 3.33 %, p95 11.16 %, PA-MPJPE 164.8 mm (first frame 3.31 %, MPJPE 241.4 mm).
+  ExpectWithin(synth, {.err2d_mean_pct = 4.0, .err2d_p95_pct = 13.4, .pa_mpjpe_mm = 198});
+}
+
+}  // namespace
+}  // namespace vid2rig
