@@ -8,6 +8,7 @@
 #include <glm/geometric.hpp>
 
 #include "skeleton/anthropometry.h"
+#include "skeleton/body_model.h"
 
 namespace vid2rig {
 namespace {
@@ -15,6 +16,8 @@ namespace {
 using body::kParents;
 constexpr int kJoints = body::kJointCount;
 constexpr double kDegree = M_PI / 180;
+constexpr double kMaxTorsoRaise = 1.15;    // torso/head bone: at most this x its first-frame image length
+constexpr double kMaxLimbOverTable = 1.1;  // limb bone: at most this x the anthropometric length
 
 double Percentile(std::vector<double> values, double fraction) {
   if (values.empty()) return 0;
@@ -144,7 +147,12 @@ struct Frames {
   std::vector<std::array<bool, kJoints>> clamped;
 };
 
-Frames ImageToMetres(const std::vector<Pose2D>& poses, const BodyScale& scale) {
+bool IsLimbBone(int j) {
+  return j == body::kLeftElbow || j == body::kLeftWrist || j == body::kRightElbow || j == body::kRightWrist ||
+         j == body::kLeftKnee || j == body::kLeftAnkle || j == body::kRightKnee || j == body::kRightAnkle;
+}
+
+Frames ImageToMetres(const std::vector<Pose2D>& poses, const BodyScale& scale, const LiftOptions& options) {
   Frames f;
   const double s = scale.pixels_per_metre;
   for (const Pose2D& pose : poses) {
@@ -162,7 +170,9 @@ Frames ImageToMetres(const std::vector<Pose2D>& poses, const BodyScale& scale) {
       const double d2 = d.x * d.x + d.y * d.y, l2 = scale.bone_length_m[j] * scale.bone_length_m[j];
       // Flag only a real excess (0.1 mm), not the rounding of a bone lying exactly in the image plane.
       clamped[j] = std::sqrt(d2) > scale.bone_length_m[j] + 1e-4;
-      dz[j] = d2 >= l2 ? 0 : std::sqrt(l2 - d2);
+      const double deadband = IsLimbBone(j) ? options.limb_deadband : options.torso_deadband;
+      const double d2_read = d2 / ((1 - deadband) * (1 - deadband));
+      dz[j] = d2_read >= l2 ? 0 : std::sqrt(l2 - d2_read);
     }
   }
   return f;
@@ -209,7 +219,8 @@ double RigidityResidual(const std::array<glm::dvec3, kJoints>& xy, const std::ar
 }  // namespace
 
 bool LiftOptions::Check() const {
-  return max_sign_flip_dz_m >= 0 && angle_limit_weight >= 0 && acceleration_weight >= 0 && prior_weight >= 0 && rigidity_weight >= 0 &&
+  return torso_deadband >= 0 && torso_deadband < 1 && limb_deadband >= 0 && limb_deadband < 1 &&
+         max_sign_flip_dz_m >= 0 && angle_limit_weight >= 0 && acceleration_weight >= 0 && prior_weight >= 0 && rigidity_weight >= 0 &&
          hard_flip_cost > 0;
 }
 
@@ -225,13 +236,21 @@ BodyScale EstimateBodyScale(const std::vector<Pose2D>& poses, double subject_hei
   scale.pixels_per_metre = s;
   scale.floor_v_px = ankle_v + a::kAnkle * subject_height_m * s;
   scale.origin_u_px = p0.joint_in_image_px[body::kAbdomen].x;
+  // The raise over the first frame is capped: a tracked joint that drifts makes its bones long for many
+  // frames, which a percentile does not reject, and an over-long L gives every frame a false depth. Torso
+  // and head bones barely change their image length relative to the upright first frame; a limb may have
+  // been foreshortened there, so it may rise to its anthropometric length (with room for proportions).
+  const Skeleton standard = body::StandardSkeleton(subject_height_m);
   std::array<double, kJoints> length_m{};
   for (int j = 1; j < kJoints; ++j) {
     std::vector<double> samples;
     for (const Pose2D& pose : poses) {
       if (pose.confidence[j] > 0 && pose.confidence[kParents[j]] > 0) samples.push_back(ImageBonePx(pose, j) / s);
     }
-    length_m[j] = std::max(ImageBonePx(p0, j) / s, Percentile(samples, 0.95));
+    const double first_m = ImageBonePx(p0, j) / s;
+    double cap_m = kMaxTorsoRaise * first_m;
+    if (IsLimbBone(j)) cap_m = std::max(cap_m, kMaxLimbOverTable * glm::length(standard.rest_offsets_m[j]));
+    length_m[j] = std::max(first_m, std::min(Percentile(samples, 0.95), cap_m));
   }
   // Not symmetrised: real bodies (and mocap skeletons) differ left to right by a few centimetres.
   scale.bone_length_m = length_m;
@@ -246,7 +265,7 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, cons
                                                     scale.pixels_per_metre));
   }
   if (poses.empty()) return LiftResult{};
-  const Frames f = ImageToMetres(poses, scale);
+  const Frames f = ImageToMetres(poses, scale, options);
   const int frames = static_cast<int>(poses.size());
   const double forward_z = facing == Facing::kFront ? 1 : -1;
   std::vector<std::array<glm::dvec3, kJoints>> world = f.xy;

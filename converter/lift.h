@@ -18,6 +18,11 @@ struct LiftOptions {
   double rigidity_weight = 0;        // cost per 5 cm RMS of the torso's departure from a rigid turn
   double prior_weight = 0;           // weak priors: torso leans forward, limbs in front of the body
   double hard_flip_cost = 1e3;       // a flip where |dz| is large (effectively forbidden)
+  // Tracking noise near d = s L gives large false |dz| (d|dz|/dd -> infinity). A bone's image length d
+  // is read as d / (1 - deadband): the first `deadband` of foreshortening gives no depth. The torso and
+  // head, nearly fronto-parallel in these clips and tracked with a few pixels of noise, need it most.
+  double torso_deadband = 0.1;
+  double limb_deadband = 0;  // 0.1: jump from truth 2D 92 -> 68 mm but byebye 15 -> 40 mm
   bool Check() const;
 };
 

@@ -67,15 +67,6 @@ bool PullInside(const cv::Mat& mask, int radius, cv::Point2f* p) {
   return true;
 }
 
-std::vector<cv::Point> SilhouetteContour(const cv::Mat& mask) {
-  std::vector<cv::Point> all;
-  if (mask.empty()) return all;
-  std::vector<std::vector<cv::Point>> contours;
-  cv::findContours(mask.clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
-  for (const auto& c : contours) all.insert(all.end(), c.begin(), c.end());
-  return all;
-}
-
 }  // namespace
 
 bool TrackerOptions::Check() const {
@@ -83,7 +74,7 @@ bool TrackerOptions::Check() const {
          max_forward_backward_px > 0 && normalise_sigma_px >= 0 && normalise_std_floor > 0 &&
          reacquire_ncc <= 1 && search_radius_px >= 0 && lost_velocity_decay >= 0 && lost_velocity_decay <= 1 &&
          lost_confidence_factor >= 0 && lost_confidence_factor <= 1 && mask_search_px >= 0 && bone_slack >= 0 &&
-         extremity_slack >= 0 && extremity_cone_cos < 1;
+         extremity_slack >= 0 && extremity_slack < 1 && extremity_cone_cos < 1 && extremity_fan_deg >= 0;
 }
 
 void DeriveTorsoJoints(Pose2D* pose) {
@@ -100,6 +91,25 @@ void DeriveTorsoJoints(Pose2D* pose) {
   p[body::kAbdomen] = at(a::kAbdomen);
   const float confidence = std::min({c[body::kLeftShoulder], c[body::kRightShoulder], c[body::kLeftHip], c[body::kRightHip]});
   c[body::kChest] = c[body::kAbdomen] = confidence;
+}
+
+float RayExit(const cv::Mat& mask, cv::Point2f from_px, cv::Point2f unit, float max_px) {
+  const auto inside = [&](cv::Point2f p) {
+    const int x = cvRound(p.x), y = cvRound(p.y);
+    return x >= 0 && y >= 0 && x < mask.cols && y < mask.rows && mask.at<uchar>(y, x) != 0;
+  };
+  if (mask.empty() || !inside(from_px)) return -1;
+  float last_inside = 0;
+  int outside_run = 0;
+  for (float t = 1; t <= max_px; t += 1) {
+    if (inside(from_px + unit * t)) {
+      last_inside = t;
+      outside_run = 0;
+    } else if (++outside_run >= 3) {
+      return last_inside;
+    }
+  }
+  return -1;
 }
 
 bool SilhouetteTip(const std::vector<cv::Point>& contour, cv::Point2f from_px, cv::Point2f direction,
@@ -119,7 +129,8 @@ bool SilhouetteTip(const std::vector<cv::Point>& contour, cv::Point2f from_px, c
   return best > 0;
 }
 
-JointTracker::JointTracker(const TrackerOptions& options, const std::array<float, kJoints>& image_bone_max_px)
+JointTracker::JointTracker(const TrackerOptions& options, const std::array<float, kJoints>& image_bone_max_px,
+                           double figure_height_px)
     : options_(options), image_bone_max_px_(image_bone_max_px) {
   namespace a = anthropometry;
   // The figure's height in pixels from the limb bounds, for the end lengths (joint -> silhouette tip).
@@ -132,11 +143,12 @@ JointTracker::JointTracker(const TrackerOptions& options, const std::array<float
   for (const auto& [joint, fraction] : limbs) {
     if (image_bone_max_px[joint] > 0) sum += image_bone_max_px[joint] / fraction, ++count;
   }
-  const double height_px = count ? sum / count : 0;
+  const double height_px = figure_height_px > 0 ? figure_height_px : count ? sum / count : 0;
+  figure_height_px_ = height_px;
+  // Along the limb: the ray down the shank leaves the foot at the sole whichever way the foot points.
   end_length_px_[body::kHead] = static_cast<float>((a::kHeadTop - a::kHeadCentre) * height_px);
   end_length_px_[body::kLeftWrist] = end_length_px_[body::kRightWrist] = static_cast<float>(a::kHand * height_px);
-  end_length_px_[body::kLeftAnkle] = end_length_px_[body::kRightAnkle] =
-      static_cast<float>(std::hypot(a::kAnkle, 0.75 * a::kFootLength) * height_px);  // ankle to toe
+  end_length_px_[body::kLeftAnkle] = end_length_px_[body::kRightAnkle] = static_cast<float>(a::kAnkle * height_px);
 }
 
 cv::Mat JointTracker::Prepare(const cv::Mat& gray) const {
@@ -236,28 +248,104 @@ void JointTracker::ApplyBoneLimits(Pose2D* pose) {
 }
 
 void JointTracker::ApplyExtremities(const cv::Mat& mask, Pose2D* pose) {
-  const std::vector<cv::Point> contour = SilhouetteContour(mask);
-  if (contour.empty()) return;
+  if (mask.empty()) return;
   auto& p = pose->joint_in_image_px;
   for (const Extremity& e : kExtremities) {
     const float end = end_length_px_[e.joint];
-    if (end <= 0) continue;
-    const double reach = (image_bone_max_px_[e.joint] + end) * (1 + options_.extremity_slack);
-    cv::Point2f tip;
-    // Near the limb's own line, so that the other foot or the torso is not taken for this limb's end.
-    const double offset = std::max<double>(end, options_.extremity_tolerance_px * 2);
-    if (!SilhouetteTip(contour, p[e.parent], p[e.joint] - p[e.parent], options_.extremity_cone_cos, reach, offset,
-                       &tip)) {
-      continue;
+    const cv::Point2f limb = p[e.joint] - p[e.parent];
+    const float limb_px = Length(limb);
+    if (end <= 0 || limb_px < 1) continue;
+    const cv::Point2f unit = limb / limb_px;
+    const float slack = static_cast<float>(options_.extremity_slack), tol = static_cast<float>(options_.extremity_tolerance_px);
+    const float longest = end * (1 + slack) + tol;
+    const float search = longest + end * static_cast<float>(options_.extremity_max_drift) + tol;
+    // The central ray must leave the mask (else the end is hidden against the body); the fan's farthest
+    // exit is the end, so that a limb direction a little off does not leave through the side of the hand.
+    const float centre_exit = RayExit(mask, p[e.joint], unit, search);
+    if (centre_exit < 0) continue;
+    float exit = centre_exit;
+    for (double deg : {-1.0, -0.5, 0.5, 1.0}) {
+      const double a = deg * options_.extremity_fan_deg * M_PI / 180;
+      const cv::Point2f r(static_cast<float>(unit.x * std::cos(a) - unit.y * std::sin(a)),
+                          static_cast<float>(unit.x * std::sin(a) + unit.y * std::cos(a)));
+      exit = std::max(exit, RayExit(mask, p[e.joint], r, search) * static_cast<float>(std::cos(a)));
     }
-    const float allowed = end * static_cast<float>(1 + options_.extremity_slack) +
-                          static_cast<float>(options_.extremity_tolerance_px);
-    const float distance = Length(tip - p[e.joint]);
-    // Only small drift is corrected on a tracked joint: a large gap usually means the tip belongs to
-    // another body part (a hand in front of the torso); a lost joint is re-seeded from the tip regardless.
-    if (distance <= allowed || (!lost_[e.joint] && distance - allowed > options_.extremity_max_drift * end)) continue;
-    p[e.joint] = tip + (p[e.joint] - tip) * (allowed / distance);
+    const float shortest = std::max(0.0f, end * (1 - slack) - tol);
+    float target = std::clamp(exit, shortest, longest);
+    if (lost_[e.joint]) target = end;  // re-seeded from the silhouette: the nominal end length
+    if (std::abs(exit - target) < 1e-3f) continue;
+    // Only drift is corrected on a tracked joint: a far end usually belongs to another body part.
+    if (!lost_[e.joint] && exit - longest > options_.extremity_max_drift * end) continue;
+    p[e.joint] += unit * (exit - target);
     pose->confidence[e.joint] *= options_.corrected_confidence_factor;
+  }
+}
+
+namespace {
+
+// Mask pixels on the line through `centre` across `unit`, counted outward both ways until the first gap.
+int WidthAcross(const cv::Mat& mask, cv::Point2f centre, cv::Point2f unit, int max_half_px) {
+  const cv::Point2f across(-unit.y, unit.x);
+  int width = 0;
+  for (float side : {1.0f, -1.0f}) {
+    for (int t = side > 0 ? 0 : 1; t <= max_half_px; ++t) {
+      const cv::Point2f q = centre + across * (side * static_cast<float>(t));
+      const int x = cvRound(q.x), y = cvRound(q.y);
+      if (x < 0 || y < 0 || x >= mask.cols || y >= mask.rows || mask.at<uchar>(y, x) == 0) break;
+      ++width;
+    }
+  }
+  return width;
+}
+
+}  // namespace
+
+void JointTracker::ApplyArmEnds(const cv::Mat& mask, Pose2D* pose) {
+  if (mask.empty() || figure_height_px_ <= 0 || options_.arm_ray_step_deg <= 0) return;
+  auto& p = pose->joint_in_image_px;
+  const float hand = end_length_px_[body::kLeftWrist];
+  const int max_width = static_cast<int>(options_.arm_end_width * figure_height_px_);
+  for (int wrist : {body::kLeftWrist, body::kRightWrist}) {
+    const int elbow = kParents[wrist];
+    const float forearm = image_bone_max_px_[wrist];
+    if (forearm <= 0 || hand <= 0) continue;
+    const float reach = forearm + hand;
+    const float max_exit = static_cast<float>(options_.arm_max_reach) * reach;
+    // Thin ends of the mask within the arm's reach, one per run of neighbouring ray directions: the ray of
+    // the run that reaches farthest points along the forearm (its neighbours leave through the side).
+    std::vector<cv::Point2f> ends;
+    float run_best = -1;
+    cv::Point2f run_end;
+    const auto close_run = [&] {
+      if (run_best > 0) ends.push_back(run_end);
+      run_best = -1;
+    };
+    const int steps = static_cast<int>(std::round(360 / options_.arm_ray_step_deg));
+    int first_run_end = -1;
+    for (int k = 0; k < steps; ++k) {
+      const double a = k * options_.arm_ray_step_deg * M_PI / 180;
+      const cv::Point2f unit(static_cast<float>(std::cos(a)), static_cast<float>(std::sin(a)));
+      // Searched a little past the reach, so that an end right at it is seen leaving the mask.
+      const float exit = RayExit(mask, p[elbow], unit, max_exit + options_.extremity_tolerance_px + 3);
+      const bool thin = exit >= options_.arm_min_reach * reach && exit <= max_exit + options_.extremity_tolerance_px &&
+                        WidthAcross(mask, p[elbow] + unit * std::max(1.0f, exit - hand), unit, max_width) <= max_width;
+      if (thin) {
+        if (exit > run_best) run_best = exit, run_end = p[elbow] + unit * std::max(0.0f, exit - hand);
+      } else {
+        if (first_run_end < 0) first_run_end = k;
+        close_run();
+      }
+    }
+    close_run();
+    if (ends.empty() || first_run_end < 0) continue;  // no end, or every direction thin (a bad mask)
+    float best = 1e30f;
+    cv::Point2f nearest;
+    for (const cv::Point2f& e : ends) {
+      if (Length(e - p[wrist]) < best) best = Length(e - p[wrist]), nearest = e;
+    }
+    if (best <= options_.arm_end_snap * hand) continue;
+    p[wrist] = nearest;
+    pose->confidence[wrist] *= options_.corrected_confidence_factor;
   }
 }
 
@@ -315,13 +403,20 @@ Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask) {
       lost_[j] = true;
     }
   }
-  ApplyBoneLimits(&pose);
-  ApplyExtremities(mask, &pose);
-  for (int j : body::kTrackedJoints) {
-    if (PullInside(mask, options_.mask_search_px, &pose.joint_in_image_px[j])) {
-      pose.confidence[j] *= options_.corrected_confidence_factor;
+  // Silhouette first (the limb-end rays start inside it), then the limb ends, then the bone bounds, and the
+  // silhouette again for a joint the bone rule pulled out of it (e.g. into the gap of a bent elbow).
+  const auto pull_inside = [&] {
+    for (int j : body::kTrackedJoints) {
+      if (PullInside(mask, options_.mask_search_px, &pose.joint_in_image_px[j])) {
+        pose.confidence[j] *= options_.corrected_confidence_factor;
+      }
     }
-  }
+  };
+  pull_inside();
+  ApplyArmEnds(mask, &pose);
+  ApplyExtremities(mask, &pose);
+  ApplyBoneLimits(&pose);
+  pull_inside();
   DeriveTorsoJoints(&pose);
   StoreTemplates(image, pose, false);
   previous_image_ = image;

@@ -36,20 +36,35 @@ struct TrackerOptions {
   // Silhouette: a joint outside the mask moves to the nearest mask pixel within this radius.
   int mask_search_px = 60;
   double bone_slack = 0.05;  // image bone may exceed image_bone_max_px by this fraction before clamping
-  // Extremities (head, wrists, ankles): the joint may be at most (1 + slack) x its end length + tol from
-  // the silhouette's extremal point in the limb direction; the rule fixes drift up to max_drift x end length.
-  double extremity_slack = 0.5;
-  double extremity_tolerance_px = 4;
-  double extremity_cone_cos = 0.8;  // ~37 degrees around the parent -> joint direction
+  // Extremities (head, wrists, ankles): the silhouette's end in the limb direction is where a ray from the
+  // joint along parent -> joint (and a fan of rays around it) leaves the mask. The joint is kept between
+  // (1 - slack) and (1 + slack) x its end length (head centre -> top, wrist -> fingertip, ankle -> sole) +
+  // tol from that end; a tracked joint is corrected for drift up to max_drift x end length, a lost one
+  // always. A ray that stays in the mask (a hand in front of the torso) gives no end.
+  double extremity_slack = 0.35;
+  double extremity_tolerance_px = 3;
+  double extremity_cone_cos = 0.8;      // SilhouetteTip's cone (kept for callers of that function)
+  double extremity_fan_deg = 15;        // rays at 0, +-fan/2, +-fan around the limb direction
   double extremity_max_drift = 1.5;
+  // Arm end (wrists): skin is low-texture, so LK slips onto the torso or a thigh. Rays from the elbow every
+  // arm_ray_step_deg that leave the mask as a thin end (width <= arm_end_width x figure height, at hand
+  // length before the exit) between min_reach and max_reach x (forearm + hand) mark where the hand is; the
+  // wrist moves to the nearest such end (hand length before it) when it is farther than arm_end_snap x
+  // hand length from it. No end (a hand in front of the body) keeps the track.
+  double arm_ray_step_deg = 5;
+  double arm_end_width = 0.075;
+  double arm_min_reach = 0.55, arm_max_reach = 1.1;
+  double arm_end_snap = 0.6;
   bool Check() const;
 };
 
 class JointTracker {
  public:
   // image_bone_max_px[j]: upper bound of the image length of the bone joint j -> parent (= s * L), used to
-  // catch drift; entries for the root are ignored.
-  JointTracker(const TrackerOptions& options, const std::array<float, body::kJointCount>& image_bone_max_px);
+  // catch drift; entries for the root are ignored. figure_height_px: the subject's height in the image (for
+  // the end lengths); 0 derives it from the limb bounds.
+  JointTracker(const TrackerOptions& options, const std::array<float, body::kJointCount>& image_bone_max_px,
+               double figure_height_px = 0);
 
   // gray: CV_8UC1 (CV_8UC3 is converted). mask: CV_8U 0/255 silhouette, or empty.
   void Start(const cv::Mat& gray, const Pose2D& pose, const cv::Mat& mask);
@@ -67,11 +82,13 @@ class JointTracker {
   bool Reacquire(int joint, const cv::Mat& image, cv::Point2f centre, cv::Point2f* found) const;
   void ApplyBoneLimits(Pose2D* pose);
   void ApplyExtremities(const cv::Mat& mask, Pose2D* pose);
+  void ApplyArmEnds(const cv::Mat& mask, Pose2D* pose);
   void StoreTemplates(const cv::Mat& image, const Pose2D& pose, bool all);
 
   TrackerOptions options_;
   std::array<float, body::kJointCount> image_bone_max_px_;
-  std::array<float, body::kJointCount> end_length_px_{};  // joint -> silhouette tip, extremities only
+  std::array<float, body::kJointCount> end_length_px_{};  // joint -> silhouette end, extremities only
+  double figure_height_px_ = 0;
   cv::Mat previous_image_;
   std::vector<cv::Mat> previous_pyramid_;
   Pose2D previous_pose_;
@@ -84,6 +101,11 @@ class JointTracker {
 // Abdomen and chest image positions derived from the tracked ones (same rule as the first frame): both on
 // the shoulder-centre -> hip-centre line, at the chest and navel proportions of skeleton/anthropometry.h.
 void DeriveTorsoJoints(Pose2D* pose);
+
+// Distance along the ray from `from_px` in the unit direction `unit` to the last mask pixel before the ray
+// leaves the mask (3 pixels outside in a row), searched up to max_px; -1 if it does not leave by then or
+// starts outside.
+float RayExit(const cv::Mat& mask, cv::Point2f from_px, cv::Point2f unit, float max_px);
 
 // Image positions of a joint's silhouette tip: the mask contour point farthest from `from_px` within the
 // cone of cosine `cone_cos` around `direction`, no farther than `max_distance_px` from it and no farther

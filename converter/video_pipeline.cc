@@ -39,13 +39,18 @@ Expected<BackgroundModel> MakeBackground(const VideoConvertOptions& options, Vid
   return BackgroundFromSamples(*samples, options.segmentation);
 }
 
-// Upper bound of each bone's image length: its anthropometric length x the first frame's scale, with
-// room for people whose proportions differ from the table.
-std::array<float, kJointCount> ImageBoneLimits(double pixels_per_metre, double subject_height_m) {
+// Upper bound of each bone's image length. The first frame is upright and fronto-parallel, so its image
+// bones are about s * L: the bound is the longer of that and the anthropometric length x s, with room for
+// the first frame's placement error and for a limb turning a little toward the image plane.
+constexpr double kBoneLimitMargin = 1.1;
+std::array<float, kJointCount> ImageBoneLimits(const Pose2D& first_pose, double pixels_per_metre,
+                                               double subject_height_m) {
   const Skeleton standard = StandardSkeleton(subject_height_m);
   std::array<float, kJointCount> limits{};
   for (int j = 1; j < kJointCount; ++j) {
-    limits[j] = static_cast<float>(1.25 * glm::length(standard.rest_offsets_m[j]) * pixels_per_metre);
+    const cv::Point2f bone = first_pose.joint_in_image_px[j] - first_pose.joint_in_image_px[kParents[j]];
+    const double nominal_px = glm::length(standard.rest_offsets_m[j]) * pixels_per_metre;
+    limits[j] = static_cast<float>(kBoneLimitMargin * std::max<double>(std::hypot(bone.x, bone.y), nominal_px));
   }
   return limits;
 }
@@ -187,7 +192,8 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
       report->facing = facing;
       // Scale from the silhouette's height: the figure spans the subject's height.
       pixels_per_metre = silhouette.box.height / options.subject_height_m;
-      tracker.emplace(options.tracker, ImageBoneLimits(pixels_per_metre, options.subject_height_m));
+      tracker.emplace(options.tracker, ImageBoneLimits(*pose, pixels_per_metre, options.subject_height_m),
+                      silhouette.box.height);
       tracker->Start(gray, *pose, silhouette.mask);
       first_pose = *pose;
       first_gray = gray;
@@ -209,7 +215,8 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
   }
   // Backward in time from the first frame, so every video frame has joints.
   if (!before.empty()) {
-    JointTracker backward(options.tracker, ImageBoneLimits(pixels_per_metre, options.subject_height_m));
+    JointTracker backward(options.tracker, ImageBoneLimits(first_pose, pixels_per_metre, options.subject_height_m),
+                          pixels_per_metre * options.subject_height_m);
     backward.Start(first_gray, first_pose, first_mask);
     for (int index = static_cast<int>(before.size()) - 1; index >= 0; --index) {
       const cv::Mat gray = cv::imdecode(before[index].gray_png, cv::IMREAD_GRAYSCALE);
