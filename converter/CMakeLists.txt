@@ -40,3 +40,6 @@ vid2rig_add_test(converter_tracking_test
 vid2rig_add_test(converter_synth_test
   SOURCES eval_test.cc synth_test.cc
   LIBS vid2rig::converter nlohmann_json::nlohmann_json)
+vid2rig_add_test(converter_regression_test
+  SOURCES regression_test.cc
+  LIBS vid2rig::converter vid2rig::exporters)

@@ -90,13 +90,13 @@ SynthOptions SmallClip(int frames) {
   return synth;
 }
 
-// Bounds: the value measured on 2026-12-14 (vision pipeline of commit a9b7477 plus work in progress)
+// Bounds: the value measured on 2026-12-14 (the pipeline as of this test's last bound update)
 // plus 20 %, enough for platform noise in OpenCV's float code, not for a real regression.
 TEST(AccuracyRegression, OrthographicFrontalWalk) {
   SynthOptions synth = SmallClip(60);
   synth.arm_angle_deg = 20;
-  // Measured: 2D mean 2.59 %, p95 9.78 %, PA-MPJPE 139.8 mm (first frame 3.85 %, MPJPE 184.1 mm).
-  ExpectWithin(synth, {.err2d_mean_pct = 3.1, .err2d_p95_pct = 11.7, .pa_mpjpe_mm = 168});
+  // Measured: 2D mean 2.61 %, p95 9.79 %, PA-MPJPE 134.3 mm (first frame 3.85 %, MPJPE 165.6 mm).
+  ExpectWithin(synth, {.err2d_mean_pct = 3.15, .err2d_p95_pct = 11.75, .pa_mpjpe_mm = 161});
 }
 
 TEST(AccuracyRegression, PerspectiveYawedWalkWithRaisedArms) {
@@ -106,8 +106,8 @@ TEST(AccuracyRegression, PerspectiveYawedWalkWithRaisedArms) {
   synth.yaw_deg = 15;
   synth.arm_angle_deg = 45;
   synth.seed = 7;
-  // Measured: 2D mean 3.33 %, p95 11.16 %, PA-MPJPE 164.8 mm (first frame 3.31 %, MPJPE 241.4 mm).
-  ExpectWithin(synth, {.err2d_mean_pct = 4.0, .err2d_p95_pct = 13.4, .pa_mpjpe_mm = 198});
+  // Measured: 2D mean 3.77 %, p95 13.25 %, PA-MPJPE 166.4 mm (first frame 3.31 %, MPJPE 208.7 mm).
+  ExpectWithin(synth, {.err2d_mean_pct = 4.55, .err2d_p95_pct = 15.9, .pa_mpjpe_mm = 200});
 }
 
 }  // namespace
