@@ -213,6 +213,16 @@ TEST(Tracker, SilhouetteTipIsTheFarthestContourPointInTheCone) {
   EXPECT_NEAR(tip.y, 50, 2.5);
 }
 
+TEST(Tracker, RayExitIsWhereTheRayLeavesTheMask) {
+  cv::Mat mask = cv::Mat::zeros(100, 100, CV_8U);
+  cv::rectangle(mask, cv::Rect(10, 45, 61, 11), 255, -1);  // x 10..70
+  cv::rectangle(mask, cv::Rect(72, 45, 1, 11), 255, -1);   // a one-pixel gap is not an exit
+  EXPECT_NEAR(RayExit(mask, {20, 50}, {1, 0}, 100), 52, 0.5);
+  EXPECT_EQ(RayExit(mask, {20, 50}, {1, 0}, 40), -1);       // still inside at the search limit
+  EXPECT_EQ(RayExit(mask, {5, 50}, {1, 0}, 100), -1);       // starts outside
+  EXPECT_NEAR(RayExit(mask, {20, 50}, {0, 1}, 100), 5, 0.5);  // across the bar
+}
+
 // ---- Real clip: track dribble.mp4 from the truth's first frame (skips without ../shared). ----
 
 TEST(Tracker, SharedSyntheticClip) {

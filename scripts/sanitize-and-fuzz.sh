@@ -33,6 +33,12 @@ targets=(bvh gltf joints_json)
 failures=()
 start_s=$SECONDS
 
+# clang-16's sanitizers reject the /usr/bin/llvm-symbolizer symlink; the resolved binary works.
+if [[ -z ${ASAN_SYMBOLIZER_PATH:-} ]] && command -v llvm-symbolizer >/dev/null 2>&1; then
+  export ASAN_SYMBOLIZER_PATH=$(readlink -f "$(command -v llvm-symbolizer)")
+fi
+export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+
 step() { echo "== sanitize-and-fuzz: $* ($(( SECONDS - start_s )) s)"; }
 
 if (( run_asan )); then
@@ -91,7 +97,9 @@ if (( run_fuzz )); then
     # Fork mode goes on after a crash, so one run collects every distinct crash of the time budget.
     log="$work/$t/fuzz.log"
     status=0
-    "build-fuzz/tests/fuzz/fuzz_$t" -fork=1 -ignore_crashes=1 -ignore_timeouts=1 -ignore_ooms=1 \
+    dict=()
+    [[ -f tests/fuzz/$t.dict ]] && dict=(-dict="tests/fuzz/$t.dict")
+    "build-fuzz/tests/fuzz/fuzz_$t" "${dict[@]}" -fork=1 -ignore_crashes=1 -ignore_timeouts=1 -ignore_ooms=1 \
       -max_total_time="$fuzz_seconds" -timeout=20 -rss_limit_mb=2048 -max_len=262144 \
       -artifact_prefix="$work/$t/crashes/" -print_final_stats=1 \
       "$work/$t/corpus" "$seeds/$t" >"$log" 2>&1 || status=$?

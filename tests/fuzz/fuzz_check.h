@@ -11,6 +11,8 @@
 #include <string_view>
 #include <vector>
 
+#include <fmt/format.h>
+
 #include "exporters/bvh.h"
 #include "exporters/export_options.h"
 #include "exporters/gltf.h"
@@ -33,27 +35,38 @@ inline ImportOptions FuzzImportOptions() {
   return options;
 }
 
+// Runs every writer (an uncaught exception in one is a crash of its own), then fails with all defects.
 inline void CheckWritable(const Take& take) {
   if (Status valid = take.Validate(); !valid) Fail("reader returned an invalid take", valid.error().message);
   const ExportOptions options;
+  std::string defects;
+  const auto add = [&](std::string_view what, const std::string& detail) {
+    defects += fmt::format("{}{}: {}", defects.empty() ? "" : "; ", what, detail);
+  };
   {
     std::stringstream bvh;
-    if (Status s = WriteBvh(take, options, bvh); !s) Fail("WriteBvh refused a read take", s.error().message);
-    bvh.seekg(0);
-    if (std::vector<std::string> defects = ValidateBvh(bvh); !defects.empty()) Fail("written BVH invalid", defects[0]);
+    if (Status s = WriteBvh(take, options, bvh); !s) {
+      add("WriteBvh refused a read take", s.error().message);
+    } else if (std::vector<std::string> found = ValidateBvh(bvh); !found.empty()) {
+      add("written BVH invalid", found[0]);
+    }
   }
   {
     std::stringstream glb;
-    if (Status s = WriteGlb(take, options, glb); !s) Fail("WriteGlb refused a read take", s.error().message);
-    const std::string bytes = glb.str();
-    const std::vector<std::string> defects =
-        ValidateGltf(std::span(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()));
-    if (!defects.empty()) Fail("written GLB invalid", defects[0]);
+    if (Status s = WriteGlb(take, options, glb); !s) {
+      add("WriteGlb refused a read take", s.error().message);
+    } else {
+      const std::string bytes = glb.str();
+      const std::vector<std::string> found =
+          ValidateGltf(std::span(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()));
+      if (!found.empty()) add("written GLB invalid", found[0]);
+    }
   }
   {
     std::stringstream joints;
-    if (Status s = WriteJointsJson(take, options, joints); !s) Fail("WriteJointsJson refused a read take", s.error().message);
+    if (Status s = WriteJointsJson(take, options, joints); !s) add("WriteJointsJson refused a read take", s.error().message);
   }
+  if (!defects.empty()) Fail("a take the reader accepted", defects);
 }
 
 }  // namespace vid2rig::fuzz
