@@ -339,6 +339,8 @@ Expected<Take> ReadBvh(std::istream& in, const ImportOptions& options) {
     animation.local_translations_m.clear();
   }
   if (auto s = take.Validate(); !s) return std::unexpected(WithContext(s.error(), "BVH: "));
+  // A take a reader accepts must be one every writer can write.
+  if (auto status = take.Validate(); !status) return std::unexpected(status.error());
   return take;
 }
 

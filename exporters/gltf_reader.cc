@@ -764,6 +764,8 @@ Expected<Take> ReadGltf(std::istream& in, const ImportOptions& options) {
   if (auto valid = take.Validate(); !valid) {
     return MakeError(ErrorKind::kInput, "glTF gives an invalid take: " + valid.error().message);
   }
+  // A take a reader accepts must be one every writer can write.
+  if (auto status = take.Validate(); !status) return std::unexpected(status.error());
   return take;
 }
 

@@ -1,6 +1,7 @@
 #include "exporters/joints_json.h"
 
 #include <cmath>
+#include <optional>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -65,6 +66,14 @@ Status WriteJointsJson(const Take& take, const ExportOptions& /*options*/, std::
 
 namespace {
 
+// A number field within [low, high], or `fallback` when absent; nullopt when present but not such a number.
+std::optional<double> NumberField(const json& doc, const char* key, double low, double high, double fallback) {
+  if (!doc.contains(key)) return fallback;
+  const json& v = doc[key];
+  if (!v.is_number() || !(v.get<double>() >= low && v.get<double>() <= high)) return std::nullopt;
+  return v.get<double>();
+}
+
 // Parses and checks the document; appends defects. Returns the parsed document (null on parse error).
 json ParseAndCheck(std::istream& in, std::vector<std::string>* defects) {
   json doc = json::parse(in, nullptr, /*allow_exceptions=*/false);
@@ -72,15 +81,20 @@ json ParseAndCheck(std::istream& in, std::vector<std::string>* defects) {
     defects->push_back("not valid JSON");
     return json();
   }
-  if (!doc.is_object() || doc.value("format", "") != "vid2rig-joints") {
+  if (!doc.is_object() || !doc.contains("format") || !doc["format"].is_string() ||
+      doc["format"].get<std::string>() != "vid2rig-joints") {
     defects->push_back("\"format\" is not \"vid2rig-joints\"");
     return json();
   }
   if (!doc.contains("version") || !doc["version"].is_number_integer() || doc["version"] != 1) {
     defects->push_back("unsupported \"version\" (expected 1)");
   }
-  if (!doc.contains("fps") || !doc["fps"].is_number() || !(doc["fps"].get<double>() > 0)) {
-    defects->push_back("\"fps\" must be a positive number");
+  if (!doc.contains("fps") || !NumberField(doc, "fps", 0.01, 100000, 0)) {
+    defects->push_back("\"fps\" must be a number in 0.01..100000");
+  }
+  if (!NumberField(doc, "subject_height_m", 0, 3, 0)) defects->push_back("\"subject_height_m\" must be 0..3 metres");
+  if (!NumberField(doc, "width", 0, 100000, 0) || !NumberField(doc, "height", 0, 100000, 0)) {
+    defects->push_back("\"width\" and \"height\" must be 0..100000 pixels");
   }
   if (!doc.contains("joints") || !doc["joints"].is_array() || doc["joints"].empty()) {
     defects->push_back("\"joints\" must be a non-empty array of names");
@@ -149,13 +163,13 @@ Expected<Take> ReadJointsJson(std::istream& in, const ImportOptions& /*options*/
   const json& frames = doc["frames"];
   if (frames.empty()) return MakeError(ErrorKind::kInput, "joints file: no frames");
   Take take;
-  take.subject_height_m = doc.value("subject_height_m", 0.0);
+  take.subject_height_m = *NumberField(doc, "subject_height_m", 0, 3, 0);
   std::vector<glm::vec3> joints_in_world_m;
   joints_in_world_m.reserve(frames.size() * body::kJointCount);
   const bool has_image = frames[0].contains("image");
   ImageTrack image;
-  image.width_px = doc.value("width", 0);
-  image.height_px = doc.value("height", 0);
+  image.width_px = static_cast<int>(*NumberField(doc, "width", 0, 100000, 0));
+  image.height_px = static_cast<int>(*NumberField(doc, "height", 0, 100000, 0));
   for (const json& frame : frames) {
     for (int j = 0; j < body::kJointCount; ++j) {
       const json& w = frame["world"][j];
@@ -177,6 +191,8 @@ Expected<Take> ReadJointsJson(std::istream& in, const ImportOptions& /*options*/
   job.output = &take.animation;
   if (auto status = job.Run(); !status) return std::unexpected(status.error());
   if (has_image) take.image = std::move(image);
+  // A take a reader accepts must be one every writer can write.
+  if (auto status = take.Validate(); !status) return std::unexpected(status.error());
   return take;
 }
 

@@ -13,7 +13,10 @@ bool Finite(const glm::vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y
 
 Status Animation::Validate(const Skeleton& skeleton) const {
   const size_t joints = skeleton.JointCount();
-  if (!(fps > 0) || !std::isfinite(fps)) return MakeError(ErrorKind::kInput, fmt::format("bad frame rate {}", fps));
+  // Key times f / fps are stored as float: outside this range they overflow or stop increasing.
+  if (!(fps >= 0.01 && fps <= 100000)) {
+    return MakeError(ErrorKind::kInput, fmt::format("frame rate {} fps is outside 0.01..100000", fps));
+  }
   if (frame_count < 0) return MakeError(ErrorKind::kInput, "negative frame count");
   const size_t frames = frame_count;
   if (root_translations_m.size() != frames) {

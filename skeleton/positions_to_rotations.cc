@@ -39,6 +39,7 @@ glm::quat AlignAxes(glm::vec3 rest_primary, glm::vec3 rest_secondary, glm::vec3 
 
 // The shortest-arc rotation taking direction `from` onto `to` (both non-zero).
 glm::quat Swing(glm::vec3 from, glm::vec3 to) {
+  if (!(glm::length(from) > 1e-9f) || !(glm::length(to) > 1e-9f)) return glm::identity<glm::quat>();
   from = glm::normalize(from);
   to = glm::normalize(to);
   const float c = glm::dot(from, to);

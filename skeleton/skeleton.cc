@@ -6,6 +6,24 @@
 #include <fmt/format.h>
 
 namespace vid2rig {
+namespace {
+
+// Names go into JSON (glTF, joints files), which must be UTF-8.
+bool IsValidUtf8(std::string_view text) {
+  size_t i = 0;
+  while (i < text.size()) {
+    const unsigned char c = text[i];
+    const int extra = c < 0x80 ? 0 : (c >> 5) == 0x6 ? 1 : (c >> 4) == 0xE ? 2 : (c >> 3) == 0x1E ? 3 : -1;
+    if (extra < 0 || i + extra >= text.size() + (extra == 0 ? 1 : 0)) return false;
+    for (int k = 1; k <= extra; ++k) {
+      if (i + k >= text.size() || (static_cast<unsigned char>(text[i + k]) >> 6) != 0x2) return false;
+    }
+    i += extra + 1;
+  }
+  return true;
+}
+
+}  // namespace
 
 int Skeleton::Find(std::string_view name) const {
   for (int i = 0; i < JointCount(); ++i) {
@@ -37,6 +55,7 @@ Status Skeleton::Validate() const {
                        fmt::format("joint '{}' breaks depth-first order (parent {})", names[i], parents[i]));
     }
     if (names[i].empty()) return MakeError(ErrorKind::kInput, fmt::format("joint {} has no name", i));
+    if (!IsValidUtf8(names[i])) return MakeError(ErrorKind::kInput, fmt::format("joint {} has a name that is not UTF-8", i));
     if (!seen.insert(names[i]).second) {
       return MakeError(ErrorKind::kInput, fmt::format("joint name '{}' is used twice", names[i]));
     }

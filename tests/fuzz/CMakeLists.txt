@@ -25,4 +25,4 @@ endforeach()
 add_test(NAME fuzz_replay_sample_bvh
   COMMAND fuzz_replay_bvh "${PROJECT_SOURCE_DIR}/samples/cmu_05_01.bvh")
 set_tests_properties(fuzz_replay_sample_bvh PROPERTIES LABELS fuzz TIMEOUT 300
-  PASS_REGULAR_EXPRESSION "replayed 1 inputs")
+  PASS_REGULAR_EXPRESSION "replayed 1 inputs, 0 failing")

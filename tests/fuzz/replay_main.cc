@@ -1,6 +1,8 @@
 // tests/fuzz/replay_main.cc — runs a fuzz target once on each file given (folders: every file in them,
 // sorted), without libFuzzer, so regression inputs replay with any compiler (g++, with or without
-// sanitizers). A bad input aborts inside the target; a missing folder counts as empty.
+// sanitizers). Each input runs in a child process, so one that aborts (a failed check, a sanitizer
+// report, an uncaught exception) does not hide the others; exits 1 when any failed. A missing folder
+// counts as empty.
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
@@ -10,6 +12,9 @@
 #include <iterator>
 #include <string>
 #include <vector>
+
+#include <sys/wait.h>
+#include <unistd.h>
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size);
 
@@ -27,19 +32,39 @@ std::vector<std::filesystem::path> InputFiles(const std::filesystem::path& arg) 
   return files;
 }
 
+// True when the target returned normally on the file's bytes, run in a child process.
+bool ReplayInChild(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  const std::vector<char> bytes{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  std::fprintf(stderr, "replay: %s (%zu bytes)\n", file.c_str(), bytes.size());
+  std::fflush(nullptr);
+  const pid_t child = fork();
+  if (child < 0) {
+    std::perror("fork");
+    return false;
+  }
+  if (child == 0) {
+    LLVMFuzzerTestOneInput(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
+    std::fflush(nullptr);
+    _exit(0);
+  }
+  int status = 0;
+  if (waitpid(child, &status, 0) != child) return false;
+  return WIFEXITED(status) && WEXITSTATUS(status) == 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int replayed = 0;
+  std::vector<std::string> failed;
   for (int i = 1; i < argc; ++i) {
     for (const std::filesystem::path& file : InputFiles(argv[i])) {
-      std::ifstream in(file, std::ios::binary);
-      const std::vector<char> bytes{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-      std::fprintf(stderr, "replay: %s (%zu bytes)\n", file.c_str(), bytes.size());
-      LLVMFuzzerTestOneInput(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
+      if (!ReplayInChild(file)) failed.push_back(file.string());
       ++replayed;
     }
   }
-  std::printf("replayed %d inputs, no failure\n", replayed);
-  return 0;
+  for (const std::string& file : failed) std::printf("FAILED input: %s\n", file.c_str());
+  std::printf("replayed %d inputs, %zu failing\n", replayed, failed.size());
+  return failed.empty() ? 0 : 1;
 }
