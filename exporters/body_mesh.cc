@@ -27,17 +27,8 @@ struct Bone {
 
 // Height of the rest pose (joints and End Sites): its Y extent, which for a person does not depend on
 // the arms' pose, or its largest extent when the figure is not upright; 1.75 m when it is a point.
-float RestSizeM(const Skeleton& skeleton, const std::vector<glm::vec3>& joint_in_world_m) {
-  glm::vec3 low(INFINITY), high(-INFINITY);
-  for (int j = 0; j < skeleton.JointCount(); ++j) {
-    low = glm::min(low, joint_in_world_m[j]);
-    high = glm::max(high, joint_in_world_m[j]);
-    if (skeleton.end_sites_m[j]) {
-      low = glm::min(low, joint_in_world_m[j] + *skeleton.end_sites_m[j]);
-      high = glm::max(high, joint_in_world_m[j] + *skeleton.end_sites_m[j]);
-    }
-  }
-  const glm::vec3 extent = high - low;
+float RestSizeM(const Skeleton& skeleton) {
+  const glm::vec3 extent = RestExtentM(skeleton);
   const float largest = std::max({extent.x, extent.y, extent.z});
   const float size = extent.y >= 0.25f * largest ? extent.y : largest;
   return size > kMinBoneLengthM ? size : kReferenceSizeM;
@@ -117,7 +108,7 @@ BodyMesh BuildBodyMesh(const Skeleton& skeleton) {
   BodyMesh mesh;
   if (skeleton.JointCount() == 0) return mesh;
   const std::vector<glm::vec3> joint_in_world_m = RestJointPositions(skeleton);
-  const float size_m = RestSizeM(skeleton, joint_in_world_m);
+  const float size_m = RestSizeM(skeleton);
   const float scale = size_m / kReferenceSizeM;
   for (const Bone& bone : Bones(skeleton, joint_in_world_m, size_m)) {
     const float length_m = glm::length(bone.to_m - bone.from_m);

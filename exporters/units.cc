@@ -8,32 +8,14 @@
 #include "skeleton/forward_kinematics.h"
 
 namespace vid2rig {
-namespace {
-
-// Rest-pose extent (max - min) along each axis, end sites included.
-glm::vec3 RestExtent(const Skeleton& skeleton) {
-  const std::vector<glm::vec3> joints = RestJointPositions(skeleton);
-  glm::vec3 low = joints[0], high = joints[0];
-  for (int j = 0; j < skeleton.JointCount(); ++j) {
-    low = glm::min(low, joints[j]);
-    high = glm::max(high, joints[j]);
-    if (skeleton.end_sites_m[j]) {
-      low = glm::min(low, joints[j] + *skeleton.end_sites_m[j]);
-      high = glm::max(high, joints[j] + *skeleton.end_sites_m[j]);
-    }
-  }
-  return high - low;
-}
-
-}  // namespace
 
 int GuessUpAxis(const Skeleton& skeleton) {
-  const glm::vec3 extent = RestExtent(skeleton);
+  const glm::vec3 extent = RestExtentM(skeleton);
   return extent.z > extent.y ? 2 : 1;
 }
 
 UnitGuess GuessUnits(const Skeleton& skeleton, int up_axis) {
-  const double height = RestExtent(skeleton)[up_axis];
+  const double height = RestExtentM(skeleton)[up_axis];
   // An adult figure is 1.4-2.0 m tall: each band below maps that range in one unit.
   if (height < 5) return {1.0, "metres"};
   if (height < 45) return {0.0254 / 0.45, "CMU units (1/0.45 in)"};  // CMU ASF/cgspeed: ~30 units tall

@@ -76,4 +76,19 @@ std::vector<glm::vec3> RestJointPositions(const Skeleton& skeleton) {
   return joint_in_world_m;
 }
 
+glm::vec3 RestExtentM(const Skeleton& skeleton) {
+  const std::vector<glm::vec3> joints = RestJointPositions(skeleton);
+  if (joints.empty()) return glm::vec3(0);
+  glm::vec3 low = joints[0], high = joints[0];
+  for (int j = 0; j < skeleton.JointCount(); ++j) {
+    low = glm::min(low, joints[j]);
+    high = glm::max(high, joints[j]);
+    if (skeleton.end_sites_m[j]) {
+      low = glm::min(low, joints[j] + *skeleton.end_sites_m[j]);
+      high = glm::max(high, joints[j] + *skeleton.end_sites_m[j]);
+    }
+  }
+  return high - low;
+}
+
 }  // namespace vid2rig

@@ -36,4 +36,7 @@ struct Skeleton {
 // Rest positions of every joint in the world frame, metres (rest rotations are identity).
 std::vector<glm::vec3> RestJointPositions(const Skeleton& skeleton);
 
+// Size of the rest pose's bounding box (joints and End Sites) along X, Y and Z, metres.
+glm::vec3 RestExtentM(const Skeleton& skeleton);
+
 }  // namespace vid2rig
