@@ -492,7 +492,8 @@ TEST(Bvh, ReaderLimitsAndNames) {
   EXPECT_NEAR(spaced->animation.fps, 2.0, 1e-12);
 }
 
-TEST(Bvh, LargeTakeWritesQuickly) {
+// A long take of a deep rig writes and reads back whole (its speed is a benchmark matter, not a test's).
+TEST(Bvh, LargeTakeRoundTrips) {
   Take take;
   Skeleton& s = take.skeleton;
   for (int j = 0; j < 100; ++j) {
@@ -502,10 +503,7 @@ TEST(Bvh, LargeTakeWritesQuickly) {
   }
   s.end_sites_m.resize(100);
   take.animation = SmoothRandomAnimation(s, 5000, 11);
-  const auto start = std::chrono::steady_clock::now();
   const std::string text = Written(take);
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  EXPECT_LT(seconds, 5.0);
   EXPECT_GT(text.size(), 5000u * 300u * 8u);
   const auto read = ReadText(text);
   ASSERT_TRUE(read.has_value()) << read.error().message;

@@ -93,6 +93,8 @@ if (( run_fuzz )); then
 
   for t in "${targets[@]}"; do
     step "fuzz_$t for $fuzz_seconds s ($(ls "$seeds/$t" | wc -l) seeds)"
+    # The corpus grows from run to run; crashes are this run's only.
+    rm -rf "$work/$t/crashes"
     mkdir -p "$work/$t/corpus" "$work/$t/crashes"
     # Fork mode goes on after a crash, so one run collects every distinct crash of the time budget.
     log="$work/$t/fuzz.log"

@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -45,8 +46,7 @@ bool ReplayInChild(const std::filesystem::path& file) {
   }
   if (child == 0) {
     LLVMFuzzerTestOneInput(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
-    std::fflush(nullptr);
-    _exit(0);
+    std::exit(0);  // not _exit: LeakSanitizer checks the child at exit
   }
   int status = 0;
   if (waitpid(child, &status, 0) != child) return false;
