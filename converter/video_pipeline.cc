@@ -202,7 +202,11 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
       continue;
     }
     poses.push_back(tracker->Track(gray, mask));
-    if (options.video.max_frames > 0 && index + 1 >= options.video.max_frames) break;
+  }
+  if (source->over_limit()) {
+    return MakeError(ErrorKind::kInput, fmt::format("{}: the clip is longer than the limit of {} frames (raise "
+                                                    "--max-frames, or cut the clip)",
+                                                    options.input, options.video.max_frames));
   }
   report->truncated = source->truncated();
   if (source->truncated()) {

@@ -22,6 +22,7 @@ struct VideoSource::State {
   int64_t frame_count = -1;
   int64_t frames_read = 0;
   bool truncated = false;
+  bool over_limit = false;
   bool ended = false;
 };
 
@@ -45,7 +46,9 @@ void ToBgr8(const cv::Mat& decoded, cv::Mat* frame_bgr) {
 bool OpenCapture(const std::string& uri, VideoKind kind, cv::VideoCapture* capture) {
   if (kind == VideoKind::kCamera) return capture->open(std::stoi(uri.substr(7)));
   if (kind == VideoKind::kImageSequence) return capture->open(uri, cv::CAP_IMAGES);
-  return capture->open(uri, cv::CAP_FFMPEG) || capture->open(uri, cv::CAP_ANY);
+  // FFmpeg only: with CAP_ANY, OpenCV tries every backend on a file FFmpeg rejects, and its gphoto2
+  // backend then probes USB cameras (slow, and it leaks).
+  return capture->open(uri, cv::CAP_FFMPEG);
 }
 
 }  // namespace
@@ -77,8 +80,8 @@ Expected<VideoSource> VideoSource::Open(const std::string& uri, const VideoSourc
     }
   }
   if (!OpenCapture(uri, state->kind, &state->capture)) {
-    return MakeError(ErrorKind::kInput, fmt::format("{}: cannot decode this video (no FFmpeg or image "
-                                                    "reader accepts it)", uri));
+    return MakeError(ErrorKind::kInput, fmt::format("{}: cannot decode this video (not a video FFmpeg "
+                                                    "reads, or a file cut off before its index)", uri));
   }
   state->width = static_cast<int>(state->capture.get(cv::CAP_PROP_FRAME_WIDTH));
   state->height = static_cast<int>(state->capture.get(cv::CAP_PROP_FRAME_HEIGHT));
@@ -95,7 +98,7 @@ Expected<VideoSource> VideoSource::Open(const std::string& uri, const VideoSourc
     return MakeError(ErrorKind::kInput, fmt::format("{}: the video has no readable frame", uri));
   }
   if (std::max(state->width, state->height) > options.max_dimension_px) {
-    return MakeError(ErrorKind::kInput, fmt::format("{}: frames are {}x{}, larger than the limit of {} px", uri,
+    return MakeError(ErrorKind::kInput, fmt::format("{}: frames are {}x{}, larger than the limit of {} px (raise --max-size)", uri,
                                                     state->width, state->height, options.max_dimension_px));
   }
   const double container_fps = state->capture.get(cv::CAP_PROP_FPS);
@@ -105,6 +108,13 @@ Expected<VideoSource> VideoSource::Open(const std::string& uri, const VideoSourc
   if (state->kind != VideoKind::kCamera) {
     const double count = state->capture.get(cv::CAP_PROP_FRAME_COUNT);
     state->frame_count = std::isfinite(count) && count > 0 ? static_cast<int64_t>(std::llround(count)) : -1;
+  }
+  // Containers estimate their frame count (duration x rate), so allow one frame of rounding here; Read()
+  // catches a clip whose estimate was low.
+  if (state->frame_count > options.max_frames + 1) {
+    return MakeError(ErrorKind::kInput, fmt::format("{}: the clip has {} frames, more than the limit of {} "
+                                                    "(raise --max-frames, or cut the clip)",
+                                                    uri, state->frame_count, options.max_frames));
   }
   return VideoSource(std::move(state));
 }
@@ -118,10 +128,18 @@ const std::string& VideoSource::uri() const { return state_->uri; }
 bool VideoSource::truncated() const { return state_->truncated; }
 int64_t VideoSource::frames_read() const { return state_->frames_read; }
 
+bool VideoSource::over_limit() const { return state_->over_limit; }
+
 bool VideoSource::Read(cv::Mat* frame_bgr) {
   State& s = *state_;
-  if (s.ended || s.frames_read >= s.options.max_frames) return false;
+  if (s.ended) return false;
   cv::Mat decoded;
+  if (s.frames_read >= s.options.max_frames) {
+    // One frame past the limit decides whether the clip is longer than allowed (not just exactly as long).
+    s.ended = true;
+    s.over_limit = !live() && s.capture.grab();
+    return false;
+  }
   if (!s.capture.read(decoded) || decoded.empty() || decoded.cols != s.width || decoded.rows != s.height) {
     s.ended = true;
     // Containers round their frame-count estimate: only a clear shortfall counts as truncation.

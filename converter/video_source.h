@@ -15,7 +15,7 @@ namespace vid2rig {
 struct VideoSourceOptions {
   double fps_override = 0;        // > 0 replaces the container's frame rate
   int max_dimension_px = 8192;    // refuse larger frames (a corrupt header, or not a video)
-  int64_t max_frames = 1'000'000; // Read() stops after this many frames
+  int64_t max_frames = 1'000'000; // refuse longer clips: Open() when the container says so, else over_limit()
   bool Check() const { return fps_override >= 0 && max_dimension_px > 0 && max_frames > 0; }
 };
 
@@ -46,6 +46,9 @@ class VideoSource {
   // frame count, truncated() becomes true so the caller can warn instead of silently shortening the clip.
   bool Read(cv::Mat* frame_bgr);
   bool truncated() const;
+  // True when Read() stopped at max_frames with frames left (a file whose container under-counted): the
+  // caller refuses the clip rather than silently converting its start. A live camera just stops.
+  bool over_limit() const;
   int64_t frames_read() const;
 
   // Up to `count` frames spread evenly across the clip, for a background estimate, read through a second

@@ -80,15 +80,35 @@ TEST(VideoSource, FpsOverrideAndFrameLimit) {
   VideoSourceOptions options;
   options.fps_override = 60;
   options.max_frames = 4;
+  // The container says 10 frames: a limit of 4 refuses the clip up front, naming the option to raise.
+  auto refused = VideoSource::Open(path.string(), options);
+  ASSERT_FALSE(refused.has_value());
+  EXPECT_EQ(refused.error().kind, ErrorKind::kInput);
+  EXPECT_NE(refused.error().message.find("--max-frames"), std::string::npos) << refused.error().message;
+  // A limit exactly at the clip's length reads every frame and is not over the limit.
+  options.max_frames = 10;
   auto video = VideoSource::Open(path.string(), options);
-  ASSERT_TRUE(video.has_value());
+  ASSERT_TRUE(video.has_value()) << video.error().message;
   EXPECT_EQ(video->fps(), 60);
   cv::Mat frame;
   int read = 0;
   while (video->Read(&frame)) ++read;
-  EXPECT_EQ(read, 4);
+  EXPECT_EQ(read, 10);
+  EXPECT_FALSE(video->over_limit());
+  // Within the container's rounding allowance (one frame), Read() stops at the limit and reports it.
+  options.max_frames = 9;
+  auto under = VideoSource::Open(path.string(), options);
+  ASSERT_TRUE(under.has_value()) << under.error().message;
+  read = 0;
+  while (under->Read(&frame)) ++read;
+  EXPECT_EQ(read, 9);
+  EXPECT_TRUE(under->over_limit());
+  options.max_frames = 100;
   options.max_dimension_px = 100;
-  EXPECT_EQ(VideoSource::Open(path.string(), options).error().kind, ErrorKind::kInput);
+  auto too_big = VideoSource::Open(path.string(), options);
+  ASSERT_FALSE(too_big.has_value());
+  EXPECT_EQ(too_big.error().kind, ErrorKind::kInput);
+  EXPECT_NE(too_big.error().message.find("--max-size"), std::string::npos) << too_big.error().message;
   fs::remove_all(dir);
 }
 

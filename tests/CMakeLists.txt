@@ -24,7 +24,7 @@ endfunction()
 
 # Timeouts are several times the measured run on 2 cores: the whole suite took 80 s of test time
 # (40 s wall with ctest -j2), the FBX and Blender tests the longest at 15-35 s each.
-vid2rig_integration_test(khronos_validator_cmu_xia 300)
+vid2rig_integration_test(khronos_validator_foreign_files 300)
 vid2rig_integration_test(blender_bvh_roundtrip 240)
 vid2rig_integration_test(blender_glb_import 180)
 vid2rig_integration_test(fbx_roundtrip 240)
@@ -32,6 +32,7 @@ vid2rig_integration_test(assimp_cli_reads_ours 120)
 vid2rig_integration_test(validate_shared_files 180)
 vid2rig_integration_test(fbx_without_blender 60)
 vid2rig_integration_test(cli_refusals 300)
+vid2rig_integration_test(truncated_video 300)
 vid2rig_integration_test(cli_help 30)
 
 # Fuzz targets and their regression replays (label `fuzz`); the libFuzzer binaries need -DVID2RIG_FUZZ=ON.

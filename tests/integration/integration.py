@@ -19,8 +19,6 @@ SKIP = 77
 INSTALL_HINT = "run scripts/install-deps.sh --test"
 FORMATS = ("bvh", "glb", "gltf", "fbx", "json")
 # The shared mocap clips whose GLB must pass the Khronos validator: CMU and the Xia style set.
-VALIDATOR_CLIP_PATTERNS = ("05_*", "06_*", "131_*", "002_*", "neutral_*", "angry_*", "old_*", "depressed_*")
-
 
 class Failed(Exception):
     pass
@@ -96,8 +94,8 @@ class Context:
                          "\n".join((result.stdout + result.stderr).splitlines()[-20:]))
         return result
 
-    def convert(self, input_path, *outputs, joints=None):
-        cmd = [self.vid2rig, "convert", input_path]
+    def convert(self, input_path, *outputs, joints=None, options=()):
+        cmd = [self.vid2rig, "convert", input_path, *options]
         for out in outputs:
             cmd += ["-o", out]
         if joints:
@@ -180,23 +178,27 @@ def joints_file_facts(path):
 
 
 # --- the tests --------------------------------------------------------------------------------
-def khronos_validator_cmu_xia(ctx):
+def khronos_validator_foreign_files(ctx):
+    """Every shared mocap clip (CMU, Bandai, Xia) and third-party rig converts to a glTF the Khronos
+    validator accepts with no error and no warning."""
     node = ctx.tool("node")
     validator = os.path.join(ctx.source_dir, "tests", "tools", "gltf_validate.mjs")
     if not os.path.isdir(os.path.join(ctx.source_dir, "tests", "tools", "node_modules", "gltf-validator")):
         raise Failed(f"tests/tools/node_modules/gltf-validator missing: {INSTALL_HINT}")
     inputs = [ctx.body_model_bvh()]
     if ctx.has_shared():
-        for pattern in VALIDATOR_CLIP_PATTERNS:
-            inputs += sorted(glob.glob(ctx.mocap(pattern + ".bvh")))
-    jobs = [(bvh, ctx.out(os.path.splitext(os.path.basename(bvh))[0] + ".glb")) for bvh in inputs]
+        data = os.path.join(ctx.shared_dir, "data")
+        inputs += sorted(glob.glob(os.path.join(data, "mocap", "*.bvh")))
+        inputs += sorted(glob.glob(os.path.join(data, "rigs", "*.gl*")))
+    jobs = [(path, ctx.out(os.path.splitext(os.path.basename(path))[0] + ".glb")) for path in inputs]
     if ctx.has_shared():
-        # One .gltf too: the JSON + embedded buffer variant of the same writer.
+        # The JSON + embedded-buffer variant of the same writer, and a rig mapped onto the body model.
         jobs.append((ctx.mocap("05_01.bvh"), ctx.out("05_01.gltf")))
+        jobs.append((ctx.mocap("dataset-1_walk_normal_001.bvh"), ctx.out("bandai-body-model.glb"), "--body-model"))
     outputs = []
-    for bvh, out in jobs:
+    for source, out, *extra in jobs:
         try:
-            ctx.convert(bvh, out)
+            ctx.convert(source, out, options=extra)
             outputs.append(out)
         except Failed as error:
             ctx.fail(str(error))
@@ -434,7 +436,10 @@ def cli_refusals(ctx):
         ("missing output folder", [bvh, "-o", ctx.out("nowhere/a.bvh")], 5),
         ("unwritable output", [bvh, "-o", "/proc/vid2rig-test.bvh"], 5),
         ("bad option value", [bvh, "-o", ctx.out("a.bvh"), "--subject-height", "17"], 2),
+        ("clip longer than --max-frames", [empty_video, "-o", precious, "--max-frames", "4"], 3),
+        ("frames larger than --max-size", [empty_video, "-o", precious, "--max-size", "200"], 3),
     ]
+    hints = {"clip longer than --max-frames": "--max-frames", "frames larger than --max-size": "--max-size"}
     for label, args, code in cases:
         result = ctx.run([ctx.vid2rig, "convert", *args], check=False, timeout=120)
         lines = [l for l in result.stderr.splitlines() if l.strip()]
@@ -442,11 +447,63 @@ def cli_refusals(ctx):
             ctx.fail(f"{label}: exit {result.returncode}, expected {code}", lines[-3:])
         if len(lines) != 1 or not lines[0].startswith("vid2rig: "):
             ctx.fail(f"{label}: expected one 'vid2rig: ...' line on stderr", lines[:5])
+        elif label in hints and hints[label] not in lines[0]:
+            ctx.fail(f"{label}: the message does not say to raise {hints[label]}", lines)
     left = [n for n in os.listdir(ctx.work_dir) if n.startswith(("a.", ".a.", ".precious"))]
     if left:
         ctx.fail(f"failed conversions left {', '.join(left)} behind")
     if open(precious).read() != "precious\n":
         ctx.fail("a failed conversion destroyed an existing output file")
+
+
+def truncated_video(ctx):
+    """A video cut off mid-stream converts what is readable, says so on stderr, and still writes a valid rig."""
+    # MP4 with its index (moov) first, as streaming encoders write it: the frames before the cut decode.
+    sample = ctx.out("walk-faststart.mp4")
+    ctx.run([ctx.tool("ffmpeg"), "-loglevel", "error", "-y", "-i", os.path.join(ctx.source_dir, "samples", "walk.mp4"),
+             "-c", "copy", "-movflags", "+faststart", sample])
+    with open(sample, "rb") as f:
+        data = f.read()
+    cut = ctx.out("walk-cut.mp4")
+    with open(cut, "wb") as f:
+        f.write(data[:len(data) * 3 // 5])
+    frames_in_sample = video_frame_count(ctx, sample)
+    bvh, joints = ctx.out("walk-cut.bvh"), ctx.out("walk-cut.json")
+    result = ctx.run([ctx.vid2rig, "convert", cut, "-o", bvh, "--joints", joints, "--background",
+                      os.path.join(ctx.source_dir, "samples", "walk.background.png")], check=False, timeout=300)
+    if result.returncode != 0:
+        raise Failed(f"the truncated clip is refused (exit {result.returncode})", result.stderr.splitlines()[-5:])
+    if not re.search(r"truncated|ends early", result.stderr):
+        ctx.fail("no warning that the video is truncated", result.stderr.splitlines()[-5:])
+    _, frames, _ = bvh_facts(bvh)
+    if not 2 <= frames < frames_in_sample:
+        ctx.fail(f"the BVH has {frames} frames; expected fewer than the whole clip's {frames_in_sample}")
+    if joints_file_facts(joints)[1] != frames:
+        ctx.fail("the joints file and the BVH disagree on the frame count")
+    check = ctx.run([ctx.vid2rig, "validate", bvh, joints], check=False)
+    if check.returncode != 0:
+        ctx.fail("vid2rig validate rejects the output of a truncated clip", check.stdout.splitlines()[:10])
+    # With the index at the end (OpenCV's and many cameras' default), a cut file has no index: nothing is
+    # decodable, and the refusal says what may be wrong.
+    with open(os.path.join(ctx.source_dir, "samples", "walk.mp4"), "rb") as f:
+        data = f.read()
+    cut = ctx.out("walk-cut-no-index.mp4")
+    with open(cut, "wb") as f:
+        f.write(data[:len(data) * 3 // 5])
+    result = ctx.run([ctx.vid2rig, "convert", cut, "-o", ctx.out("no-index.bvh")], check=False)
+    lines = [l for l in result.stderr.splitlines() if l.strip()]
+    if result.returncode != 3 or len(lines) != 1 or "cut off" not in lines[0]:
+        ctx.fail(f"a cut MP4 without its index: exit {result.returncode}, expected 3 and one line saying it may "
+                 "be cut off", lines[:3])
+    if os.path.exists(ctx.out("no-index.bvh")):
+        ctx.fail("a refused conversion wrote its output")
+
+
+def video_frame_count(ctx, video):
+    """Frames in a video, counted by decoding it (ffprobe)."""
+    result = ctx.run([ctx.tool("ffprobe"), "-v", "error", "-count_frames", "-select_streams", "v:0", "-show_entries",
+                      "stream=nb_read_frames", "-of", "csv=p=0", video])
+    return int(result.stdout.strip())
 
 
 def cli_help(ctx):
@@ -463,9 +520,9 @@ def cli_help(ctx):
             ctx.fail(f"{label} does not list {', '.join(missing)}")
 
 
-TESTS = {t.__name__: t for t in (khronos_validator_cmu_xia, blender_bvh_roundtrip, blender_glb_import,
+TESTS = {t.__name__: t for t in (khronos_validator_foreign_files, blender_bvh_roundtrip, blender_glb_import,
                                  fbx_roundtrip, assimp_cli_reads_ours, validate_shared_files,
-                                 fbx_without_blender, cli_refusals, cli_help)}
+                                 fbx_without_blender, cli_refusals, truncated_video, cli_help)}
 
 
 def main():
