@@ -41,16 +41,29 @@ struct SignProblem {
   std::vector<std::vector<std::vector<double>>> joint_z;  // [frame][state][k]: z of the part's joints
 };
 
+// The chosen state of every frame, and the min-marginals: margin[t][s] is the cost of the best path that
+// is in state s at frame t, minus the cost of the best path overall (0 for the chosen state).
+struct SignPath {
+  std::vector<int> state;
+  std::vector<std::vector<double>> margin;
+};
+
 // Second-order Viterbi: the cost of a path is the sum of unary costs, of flip costs (a bone's sign may change
 // only where its |dz| is small) and of the squared z acceleration of the part's joints (so a bone passing
-// through the image plane keeps going instead of bouncing back).
-std::vector<int> SolveSigns(const SignProblem& p, const std::vector<std::array<double, kJoints>>& abs_dz,
-                            const LiftOptions& o) {
+// through the image plane keeps going instead of bouncing back). A backward pass gives the min-marginals.
+SignPath SolveSigns(const SignProblem& p, const std::vector<std::array<double, kJoints>>& abs_dz,
+                    const LiftOptions& o) {
   const int frames = static_cast<int>(p.unary.size());
   const int n = p.states;
-  if (frames == 0) return {};
+  SignPath result;
+  if (frames == 0) return result;
   if (frames == 1) {
-    return {static_cast<int>(std::min_element(p.unary[0].begin(), p.unary[0].end()) - p.unary[0].begin())};
+    const auto& u = p.unary[0];
+    const double best = *std::min_element(u.begin(), u.end());
+    result.state = {static_cast<int>(std::min_element(u.begin(), u.end()) - u.begin())};
+    result.margin.emplace_back(n);
+    for (int s = 0; s < n; ++s) result.margin[0][s] = u[s] - best;
+    return result;
   }
   const auto flip_cost = [&](int t, int a, int b) {
     double cost = 0;
@@ -72,33 +85,95 @@ std::vector<int> SolveSigns(const SignProblem& p, const std::vector<std::array<d
     }
     return o.acceleration_weight * cost;
   };
-  // cost[a * n + b]: best path ending with state a at t - 1 and b at t.
-  std::vector<double> cost(n * n), next(n * n);
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  // forward[t][a * n + b]: best cost of frames 0..t with state a at t - 1 and b at t (t >= 1).
+  std::vector<std::vector<double>> forward(frames, std::vector<double>(n * n, kInf));
   std::vector<std::vector<int>> back(frames, std::vector<int>(n * n, 0));
   for (int a = 0; a < n; ++a) {
-    for (int b = 0; b < n; ++b) cost[a * n + b] = p.unary[0][a] + p.unary[1][b] + flip_cost(1, a, b);
+    for (int b = 0; b < n; ++b) forward[1][a * n + b] = p.unary[0][a] + p.unary[1][b] + flip_cost(1, a, b);
   }
   for (int t = 2; t < frames; ++t) {
     for (int a = 0; a < n; ++a) {
       for (int b = 0; b < n; ++b) {
-        double best = std::numeric_limits<double>::infinity();
+        double best = kInf;
         int best_c = 0;
         for (int c = 0; c < n; ++c) {
-          const double total = cost[c * n + a] + acceleration_cost(t, c, a, b);
+          const double total = forward[t - 1][c * n + a] + acceleration_cost(t, c, a, b);
           if (total < best) best = total, best_c = c;
         }
-        next[a * n + b] = best + p.unary[t][b] + flip_cost(t, a, b);
+        forward[t][a * n + b] = best + p.unary[t][b] + flip_cost(t, a, b);
         back[t][a * n + b] = best_c;
       }
     }
-    std::swap(cost, next);
   }
-  const int last = static_cast<int>(std::min_element(cost.begin(), cost.end()) - cost.begin());
-  std::vector<int> path(frames);
-  path[frames - 1] = last % n;
-  path[frames - 2] = last / n;
-  for (int t = frames - 1; t >= 2; --t) path[t - 2] = back[t][path[t - 2 + 1] * n + path[t]];
-  return path;
+  // backward[t][a * n + b]: best cost of frames t + 1.. given state a at t - 1 and b at t.
+  std::vector<std::vector<double>> backward(frames, std::vector<double>(n * n, 0.0));
+  for (int t = frames - 2; t >= 1; --t) {
+    for (int a = 0; a < n; ++a) {
+      for (int b = 0; b < n; ++b) {
+        double best = kInf;
+        for (int c = 0; c < n; ++c) {
+          best = std::min(best, acceleration_cost(t + 1, a, b, c) + p.unary[t + 1][c] + flip_cost(t + 1, b, c) +
+                                    backward[t + 1][b * n + c]);
+        }
+        backward[t][a * n + b] = best;
+      }
+    }
+  }
+  const auto& last_cost = forward[frames - 1];
+  const int last = static_cast<int>(std::min_element(last_cost.begin(), last_cost.end()) - last_cost.begin());
+  const double optimum = last_cost[last];
+  result.state.resize(frames);
+  result.state[frames - 1] = last % n;
+  result.state[frames - 2] = last / n;
+  for (int t = frames - 1; t >= 2; --t) result.state[t - 2] = back[t][result.state[t - 1] * n + result.state[t]];
+  result.margin.assign(frames, std::vector<double>(n, kInf));
+  for (int t = 1; t < frames; ++t) {
+    for (int a = 0; a < n; ++a) {
+      for (int b = 0; b < n; ++b) {
+        const double through = forward[t][a * n + b] + backward[t][a * n + b] - optimum;
+        result.margin[t][b] = std::min(result.margin[t][b], through);
+        if (t == 1) result.margin[0][a] = std::min(result.margin[0][a], through);
+      }
+    }
+  }
+  return result;
+}
+
+// How much of each bone's |dz| to keep, per frame. A bone keeps its sign over a run of frames where |dz|
+// stays above the flip threshold; the evidence for that sign is the least, over the run, of how much
+// more the best path with the bone's other sign costs (min-marginals: angle limits, priors and
+// continuity together). Without enough evidence the sign is a coin toss, and a wrong sign costs 2 |dz|
+// where dz = 0 costs |dz|: the expected error is least with a depth of (2 p - 1) |dz|, about 0 for p near
+// 1/2. So undecided runs keep only `undecided_sign_scale` of their |dz| (docs/depth-and-tracking.md).
+// The min-marginals also cover the mirror case of a limb (both bones flipped), so the lower bone of a limb
+// whose upper bone is undecided is judged on its own evidence.
+std::vector<std::vector<double>> SignConfidenceScale(const SignProblem& p, const SignPath& path,
+                                   const std::vector<std::array<double, kJoints>>& abs_dz, const LiftOptions& o) {
+  const int frames = static_cast<int>(path.state.size());
+  std::vector<std::vector<double>> keep(frames, std::vector<double>(p.bones.size(), 1.0));
+  for (size_t i = 0; i < p.bones.size(); ++i) {
+    const int j = p.bones[i];
+    for (int start = 0; start < frames;) {
+      // A frame where the sign may flip is a run of its own.
+      const bool free = abs_dz[start][j] <= o.max_sign_flip_dz_m;
+      int end = start;
+      double evidence = std::numeric_limits<double>::infinity();
+      for (; end < frames && (end == start || (!free && abs_dz[end][j] > o.max_sign_flip_dz_m)); ++end) {
+        const int chosen = path.state[end];
+        double flipped = std::numeric_limits<double>::infinity();
+        for (int s = 0; s < p.states; ++s) {
+          if (p.sign[s][i] != p.sign[chosen][i]) flipped = std::min(flipped, path.margin[end][s]);
+        }
+        evidence = std::min(evidence, flipped - path.margin[end][chosen]);
+      }
+      if (evidence < o.min_sign_evidence) {
+        for (int t = start; t < end; ++t) keep[t][i] = o.undecided_sign_scale;
+      }
+      start = end;
+    }
+  }
+  return keep;
 }
 
 double Angle(const glm::dvec3& a, const glm::dvec3& b) {
@@ -220,7 +295,8 @@ double RigidityResidual(const std::array<glm::dvec3, kJoints>& xy, const std::ar
 
 bool LiftOptions::Check() const {
   return torso_deadband >= 0 && torso_deadband < 1 && limb_deadband >= 0 && limb_deadband < 1 &&
-         max_sign_flip_dz_m >= 0 && angle_limit_weight >= 0 && acceleration_weight >= 0 && prior_weight >= 0 && rigidity_weight >= 0 &&
+         max_sign_flip_dz_m >= 0 && min_sign_evidence >= 0 && undecided_sign_scale >= 0 &&
+         undecided_sign_scale <= 1 && angle_limit_weight >= 0 && acceleration_weight >= 0 && prior_weight >= 0 && rigidity_weight >= 0 &&
          hard_flip_cost > 0;
 }
 
@@ -269,8 +345,8 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, cons
   const int frames = static_cast<int>(poses.size());
   const double forward_z = facing == Facing::kFront ? 1 : -1;
   std::vector<std::array<glm::dvec3, kJoints>> world = f.xy;
-  const auto place = [&](int t, int joint, int sign) {
-    world[t][joint].z = world[t][kParents[joint]].z + sign * forward_z * f.abs_dz[t][joint];
+  const auto place = [&](int t, int joint, int sign, double keep) {
+    world[t][joint].z = world[t][kParents[joint]].z + sign * keep * forward_z * f.abs_dz[t][joint];
   };
 
   // 1. Torso (abdomen at z = 0).
@@ -295,10 +371,13 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, cons
       for (int j : kTorsoBones) z[s].push_back(torso_z[j]);
     }
   }
-  const std::vector<int> torso_path = SolveSigns(torso, f.abs_dz, options);
+  const SignPath torso_path = SolveSigns(torso, f.abs_dz, options);
+  const auto torso_keep = SignConfidenceScale(torso, torso_path, f.abs_dz, options);
   for (int t = 0; t < frames; ++t) {
     world[t][body::kAbdomen].z = 0;
-    for (int j : kTorsoBones) place(t, j, TorsoSign(torso_path[t], j));  // parents come first in this list
+    for (size_t i = 0; i < torso.bones.size(); ++i) {  // parents come first in this list
+      place(t, torso.bones[i], TorsoSign(torso_path.state[t], torso.bones[i]), torso_keep[t][i]);
+    }
   }
 
   // 2. Head: one bone, leaning forward preferred.
@@ -311,8 +390,9 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, cons
     head.unary.push_back({0.0, options.prior_weight * dz / std::max(1e-9, L[body::kHead])});
     head.joint_z.push_back({{neck_z + forward_z * dz}, {neck_z - forward_z * dz}});
   }
-  const std::vector<int> head_path = SolveSigns(head, f.abs_dz, options);
-  for (int t = 0; t < frames; ++t) place(t, body::kHead, head.sign[head_path[t]][0]);
+  const SignPath head_path = SolveSigns(head, f.abs_dz, options);
+  const auto head_keep = SignConfidenceScale(head, head_path, f.abs_dz, options);
+  for (int t = 0; t < frames; ++t) place(t, body::kHead, head.sign[head_path.state[t]][0], head_keep[t][0]);
 
   // 3. Limbs: two-bone chains, four sign cases each, judged by the joint-angle limits in the torso's frame.
   struct Limb { int root, mid, end; bool is_leg; };
@@ -346,10 +426,11 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, cons
         z[s] = {mid.z, end.z};
       }
     }
-    const std::vector<int> path = SolveSigns(p, f.abs_dz, options);
+    const SignPath path = SolveSigns(p, f.abs_dz, options);
+    const auto keep = SignConfidenceScale(p, path, f.abs_dz, options);
     for (int t = 0; t < frames; ++t) {
-      place(t, limb.mid, p.sign[path[t]][0]);
-      place(t, limb.end, p.sign[path[t]][1]);
+      place(t, limb.mid, p.sign[path.state[t]][0], keep[t][0]);
+      place(t, limb.end, p.sign[path.state[t]][1], keep[t][1]);
     }
   }
 

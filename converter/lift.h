@@ -18,6 +18,11 @@ struct LiftOptions {
   double rigidity_weight = 0;        // cost per 5 cm RMS of the torso's departure from a rigid turn
   double prior_weight = 0;           // weak priors: torso leans forward, limbs in front of the body
   double hard_flip_cost = 1e3;       // a flip where |dz| is large (effectively forbidden)
+  // A run of frames whose sign is decided by less than this (the best path with the other sign costs at
+  // most this much more: limits, priors and continuity) keeps only `undecided_sign_scale` of its |dz|: a
+  // guessed sign is worse than none.
+  double min_sign_evidence = 0.05;
+  double undecided_sign_scale = 0;
   // Tracking noise near d = s L gives large false |dz| (d|dz|/dd -> infinity). A bone's image length d
   // is read as d / (1 - deadband): the first `deadband` of foreshortening gives no depth. The torso and
   // head, nearly fronto-parallel in these clips and tracked with a few pixels of noise, need it most.

@@ -101,6 +101,39 @@ TEST(Lift, BentKneePutsTheAnkleBehindAndBentElbowPutsTheWristInFront) {
   EXPECT_NEAR(lifted[body::kRightWrist].z, truth[body::kRightWrist].z, 1e-3);
 }
 
+// A straight arm raised 50 degrees forward looks the same as one 50 degrees back, and no limit tells the two
+// apart: the lift gives it no depth rather than a guess that is wrong half the time (twice the error of
+// none). Raised 80 degrees, the other reading is 80 degrees of shoulder extension, past its 60-degree limit,
+// so the sign is decided and the depth comes back.
+TEST(Lift, AnUndecidedSignGivesNoDepthAndALimitDecidesIt) {
+  const auto arm_raised = [](double degrees) {
+    Pose3D pose = RestPose();
+    RotateBelow(&pose, body::kLeftShoulder, AxisAngle(-degrees, {1, 0, 0}) * AxisAngle(-90, {0, 0, 1}));
+    return pose;
+  };
+  const Pose3D ambiguous = arm_raised(50);
+  ASSERT_GT(ambiguous[body::kLeftWrist].z, 0.3f);
+  auto lifted = LiftSequence(std::vector<Pose2D>(10, Project(ambiguous)), TruthScale(), Facing::kFront, {});
+  ASSERT_TRUE(lifted.has_value());
+  for (const Pose3D& pose : *lifted) {
+    EXPECT_NEAR(pose[body::kLeftElbow].z, pose[body::kLeftShoulder].z, 1e-6);
+    EXPECT_NEAR(pose[body::kLeftWrist].z, pose[body::kLeftShoulder].z, 1e-6);
+  }
+  // undecided_sign_scale = 1 keeps the guess (the paper's behaviour, with our sign choice).
+  LiftOptions guess;
+  guess.undecided_sign_scale = 1;
+  auto guessed = LiftSequence(std::vector<Pose2D>(10, Project(ambiguous)), TruthScale(), Facing::kFront, guess);
+  ASSERT_TRUE(guessed.has_value());
+  EXPECT_GT(std::abs(guessed->front()[body::kLeftElbow].z - guessed->front()[body::kLeftShoulder].z), 0.15f);
+
+  const Pose3D decided_truth = arm_raised(80);
+  auto decided = LiftSequence(std::vector<Pose2D>(10, Project(decided_truth)), TruthScale(), Facing::kFront, {});
+  ASSERT_TRUE(decided.has_value());
+  for (int j : {body::kLeftElbow, body::kLeftWrist}) {
+    EXPECT_NEAR(decided->front()[j].z, TruthRelative(decided_truth, j).z, 1e-3) << j;
+  }
+}
+
 TEST(Lift, FacingAwayTurnsForward) {
   Pose3D truth = RestPose();
   RotateBelow(&truth, body::kLeftKnee, AxisAngle(60, {1, 0, 0}));
