@@ -33,6 +33,7 @@ vid2rig_integration_test(validate_shared_files 180)
 vid2rig_integration_test(fbx_without_blender 60)
 vid2rig_integration_test(cli_refusals 300)
 vid2rig_integration_test(truncated_video 300)
+vid2rig_integration_test(several_people 900)
 vid2rig_integration_test(cli_help 30)
 
 # Fuzz targets and their regression replays (label `fuzz`); the libFuzzer binaries need -DVID2RIG_FUZZ=ON.

@@ -506,6 +506,24 @@ def video_frame_count(ctx, video):
     return int(result.stdout.strip())
 
 
+def several_people(ctx):
+    """The shared outdoor clip has several people: the largest is followed, stderr says so, and every frame
+    of the video gets a BVH frame."""
+    ctx.need_shared()
+    clip = os.path.join(ctx.shared_dir, "data", "video", "two-people-outdoor.mp4")
+    bvh, joints = ctx.out("two-people.bvh"), ctx.out("two-people.json")
+    result = ctx.run([ctx.vid2rig, "convert", clip, "-o", bvh, "--joints", joints], check=False, timeout=600)
+    if result.returncode != 0:
+        raise Failed(f"exit {result.returncode}", result.stderr.splitlines()[-5:])
+    if not re.search(r"\d+ people in view; following the largest", result.stderr):
+        ctx.fail("stderr does not say that several people are in view and which one is followed",
+                 result.stderr.splitlines()[:5])
+    _, frames, _ = bvh_facts(bvh)
+    expected = video_frame_count(ctx, clip)
+    if frames != expected or joints_file_facts(joints)[1] != expected:
+        ctx.fail(f"{frames} BVH frames for a {expected}-frame clip")
+
+
 def cli_help(ctx):
     # validate reads no FBX, so its help need not name it.
     for args, formats in ((["--help"], FORMATS), (["convert", "--help"], FORMATS),
@@ -522,7 +540,7 @@ def cli_help(ctx):
 
 TESTS = {t.__name__: t for t in (khronos_validator_foreign_files, blender_bvh_roundtrip, blender_glb_import,
                                  fbx_roundtrip, assimp_cli_reads_ours, validate_shared_files,
-                                 fbx_without_blender, cli_refusals, truncated_video, cli_help)}
+                                 fbx_without_blender, cli_refusals, truncated_video, several_people, cli_help)}
 
 
 def main():
