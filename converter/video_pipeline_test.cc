@@ -5,6 +5,7 @@
 #include "converter/video_pipeline.h"
 
 #include <filesystem>
+#include <functional>
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
@@ -89,8 +90,10 @@ EvalResult ResultOf(const VideoConvertReport& report) {
 
 class VideoPipeline : public ::testing::Test {
  protected:
-  void Convert(const SynthOptions& synth, int frames) {
+  // `edit` may change the rendered frames on disk before the conversion.
+  void Convert(const SynthOptions& synth, int frames, const std::function<void(const RenderedClip&)>& edit = {}) {
     clip_ = Render(MarchingTake(frames), synth, folder_.path());
+    if (edit) edit(clip_);
     VideoConvertOptions options;
     options.input = clip_.frames_pattern;
     options.facing = "front";
@@ -155,6 +158,50 @@ TEST_F(VideoPipeline, DepthSignsPutShanksBehindAndForearmsInFront) {
   ASSERT_GT(elbow_frames, 10);
   EXPECT_GE(knee_right, 0.9 * knee_frames);
   EXPECT_GE(elbow_right, 0.9 * elbow_frames);
+}
+
+// The person leaves the picture for frames 25-34 (those frames show only the background) and comes back:
+// the conversion goes on, warns with the frame range, holds the joints with low confidence, and picks the
+// person up again afterwards.
+TEST_F(VideoPipeline, PersonLostMidClipIsHeldWarnedAndReacquired) {
+  SynthOptions synth;
+  synth.width_px = 480;
+  synth.height_px = 360;
+  constexpr int kFirstLost = 25, kLastLost = 34;
+  Convert(synth, 60, [&](const RenderedClip& clip) {
+    const cv::Mat plate = cv::imread(clip.plate_path);
+    for (int f = kFirstLost; f <= kLastLost; ++f) cv::imwrite(fmt::format(fmt::runtime(
+        std::filesystem::path(clip.frames_pattern).parent_path().string() + "/{:04d}.png"), f), plate);
+  });
+  const int frames = static_cast<int>(clip_.truth.joints_in_image_px.size());  // with the synth's lead-in
+  ASSERT_GT(frames, kLastLost + 20);
+  EXPECT_EQ(report_.frames, frames);
+  EXPECT_EQ(take_.animation.frame_count, frames);
+  const std::string expected = fmt::format("frames {}-{}: person lost", kFirstLost, kLastLost);
+  bool warned = false;
+  for (const std::string& w : report_.warnings) warned |= w.find(expected) != std::string::npos;
+  EXPECT_TRUE(warned) << "no warning '" << expected << "'";
+  double confidence_lost = 0, confidence_seen = 0;
+  int lost = 0, seen = 0;
+  for (int f = 0; f < frames; ++f) {
+    for (int j : kTrackedJoints) {
+      const double c = report_.poses_2d[f].confidence[j];
+      if (f >= kFirstLost && f <= kLastLost) confidence_lost += c, ++lost;
+      else if (f < kFirstLost) confidence_seen += c, ++seen;
+    }
+  }
+  EXPECT_LT(confidence_lost / lost, 0.25);
+  EXPECT_LT(confidence_lost / lost, 0.5 * confidence_seen / seen);
+  // Back on the person within a few frames of its return: the 2D error of the last 15 frames stays low.
+  double error_px = 0;
+  int count = 0;
+  for (int f = frames - 15; f < frames; ++f) {
+    for (int j : kTrackedJoints) {
+      const cv::Point2d truth = clip_.truth.joints_in_image_px[f][j];
+      error_px += cv::norm(cv::Point2d(report_.poses_2d[f].joint_in_image_px[j]) - truth), ++count;
+    }
+  }
+  EXPECT_LT(error_px / count / std::max(synth.width_px, synth.height_px) * 100, 4.0);
 }
 
 TEST(VideoPipelineErrors, RefusesMissingAndTooShortInput) {
