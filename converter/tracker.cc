@@ -71,11 +71,46 @@ bool PullInside(const cv::Mat& mask, int radius, cv::Point2f* p) {
 
 bool TrackerOptions::Check() const {
   return window_px >= 5 && window_px % 2 == 1 && pyramid_levels >= 0 && max_iterations > 0 && epsilon > 0 &&
-         max_forward_backward_px > 0 && normalise_sigma_px >= 0 && normalise_std_floor > 0 &&
+         max_forward_backward_px > 0 && max_forward_backward_doubtful_px >= 0 && doubtful_confidence_factor >= 0 &&
+         doubtful_confidence_factor <= 1 && normalise_sigma_px >= 0 && normalise_std_floor > 0 &&
          reacquire_ncc <= 1 && search_radius_px >= 0 && lost_velocity_decay >= 0 && lost_velocity_decay <= 1 &&
          lost_confidence_factor >= 0 && lost_confidence_factor <= 1 && mask_search_px >= 0 && bone_slack >= 0 &&
          extremity_slack >= 0 && extremity_slack < 1 && extremity_cone_cos < 1 && extremity_fan_deg >= 0;
 }
+
+namespace {
+
+// The neck, shoulders and hips move nearly as one rigid plate in the image from one frame to the next.
+constexpr double kMinRigidSpread = 0.1;       // x figure height: the reference joints' extent
+constexpr double kMaxRigidScaleChange = 0.1;  // per frame
+constexpr double kMaxRigidTurnRad = 0.17;     // per frame (about 10 degrees)
+// Two plates, since the waist bends (a crouch moves the hips toward the shoulders): shoulders and neck, and
+// the two hips.
+constexpr std::array<std::array<int, 3>, 2> kTorsoPlates = {{{body::kNeck, body::kLeftShoulder, body::kRightShoulder},
+                                                             {body::kLeftHip, body::kRightHip, -1}}};
+
+// The similarity (rotation, scale, translation) that best maps `from` onto `to` (least squares, >= 2 points).
+bool FitSimilarity(const std::vector<cv::Point2f>& from, const std::vector<cv::Point2f>& to, cv::Matx23f* map) {
+  if (from.size() < 2) return false;
+  cv::Point2f mean_from(0, 0), mean_to(0, 0);
+  for (size_t i = 0; i < from.size(); ++i) mean_from += from[i], mean_to += to[i];
+  mean_from *= 1.0f / from.size(), mean_to *= 1.0f / to.size();
+  double a = 0, b = 0, norm = 0;  // to - mean_to = [a -b; b a] (from - mean_from)
+  for (size_t i = 0; i < from.size(); ++i) {
+    const cv::Point2f p = from[i] - mean_from, q = to[i] - mean_to;
+    a += p.x * q.x + p.y * q.y;
+    b += p.x * q.y - p.y * q.x;
+    norm += p.x * p.x + p.y * p.y;
+  }
+  if (norm < 1e-6) return false;
+  a /= norm, b /= norm;
+  const float fa = static_cast<float>(a), fb = static_cast<float>(b);
+  *map = cv::Matx23f(fa, -fb, mean_to.x - (fa * mean_from.x - fb * mean_from.y),
+                     fb, fa, mean_to.y - (fb * mean_from.x + fa * mean_from.y));
+  return true;
+}
+
+}  // namespace
 
 void DeriveTorsoJoints(Pose2D* pose) {
   namespace a = anthropometry;
@@ -129,9 +164,9 @@ bool SilhouetteTip(const std::vector<cv::Point>& contour, cv::Point2f from_px, c
   return best > 0;
 }
 
-JointTracker::JointTracker(const TrackerOptions& options, const std::array<float, kJoints>& image_bone_max_px,
+JointTracker::JointTracker(const TrackerOptions& options_in, const std::array<float, kJoints>& image_bone_max_px,
                            double figure_height_px)
-    : options_(options), image_bone_max_px_(image_bone_max_px) {
+    : options_(options_in), image_bone_max_px_(image_bone_max_px) {
   namespace a = anthropometry;
   // The figure's height in pixels from the limb bounds, for the end lengths (joint -> silhouette tip).
   double sum = 0;
@@ -349,6 +384,45 @@ void JointTracker::ApplyArmEnds(const cv::Mat& mask, Pose2D* pose) {
   }
 }
 
+// A lost torso joint moves with the torso joints that were tracked, not by its own constant velocity: on
+// plain clothing the neck and hips are often lost for long stretches while the shoulders hold, and a
+// velocity guess drifts off (dribble's neck: 40 px over 100 frames).
+void JointTracker::FollowTorsoPlates(Pose2D* pose) {
+  auto& p = pose->joint_in_image_px;
+  for (const auto& plate : kTorsoPlates) {
+    for (int j : plate) {
+      if (j < 0 || !lost_[j]) continue;
+      std::vector<cv::Point2f> from, to;
+      for (int k : plate) {
+        if (k < 0 || k == j || lost_[k]) continue;
+        from.push_back(previous_pose_.joint_in_image_px[k]);
+        to.push_back(p[k]);
+      }
+      const cv::Point2f previous = previous_pose_.joint_in_image_px[j];
+      if (from.size() == 1) {  // one partner (the other hip): move with it
+        velocity_px_[j] = to[0] - from[0];
+        p[j] = previous + velocity_px_[j];
+        continue;
+      }
+      cv::Matx23f map;
+      if (!FitSimilarity(from, to, &map)) continue;
+      // Only a well-spread reference gives a trustworthy turn (a side view stacks the shoulders), and a
+      // torso does not turn or scale much in one frame.
+      const cv::Rect2f extent = cv::boundingRect(from);
+      const double spread = std::max(extent.width, extent.height);
+      const double scale = std::hypot(map(0, 0), map(1, 0)), turn = std::atan2(map(1, 0), map(0, 0));
+      if (spread < kMinRigidSpread * figure_height_px_ || std::abs(scale - 1) > kMaxRigidScaleChange ||
+          std::abs(turn) > kMaxRigidTurnRad) {
+        continue;
+      }
+      const cv::Point2f moved(map(0, 0) * previous.x + map(0, 1) * previous.y + map(0, 2),
+                              map(1, 0) * previous.x + map(1, 1) * previous.y + map(1, 2));
+      velocity_px_[j] = moved - previous;
+      p[j] = moved;
+    }
+  }
+}
+
 Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask) {
   const cv::Mat image = Prepare(gray);
   std::vector<cv::Mat> pyramid = Pyramid(image);
@@ -367,22 +441,27 @@ Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask) {
   Pose2D pose = previous_pose_;
   for (size_t i = 0; i < body::kTrackedJoints.size(); ++i) {
     const int j = body::kTrackedJoints[i];
-    bool ok = status_forward[i] && status_backward[i] && InsideImage(forward[i], image.size()) &&
-              Length(backward[i] - from[i]) <= options_.max_forward_backward_px;
-    if (ok && !template_[j].empty()) {
+    const bool flowed = status_forward[i] && status_backward[i] && InsideImage(forward[i], image.size());
+    const float round_trip_px = Length(backward[i] - from[i]);
+    bool ok = flowed && round_trip_px <= options_.max_forward_backward_px;
+    // A round trip that misses by a few pixels still beats a constant-velocity guess on low-texture cloth.
+    bool doubtful = flowed && !ok && round_trip_px <= options_.max_forward_backward_doubtful_px;
+    if ((ok || doubtful) && !template_[j].empty()) {
       // Appearance: an occluder slides over a joint without moving it, which LK alone reports as success.
       cv::Mat patch;
       cv::getRectSubPix(image, window, forward[i], patch);
       double texture;
       const double ncc = Ncc(patch, template_[j], &texture);
-      ok = texture < options_.min_texture_std || ncc >= options_.min_appearance_ncc;
+      const bool looks_right = texture < options_.min_texture_std || ncc >= options_.min_appearance_ncc;
+      ok = ok && looks_right;
+      doubtful = doubtful && looks_right;
     }
     const bool was_lost = lost_[j];
     const cv::Point2f previous = previous_pose_.joint_in_image_px[j];
     float& confidence = pose.confidence[j];
     cv::Point2f found;
-    if (!ok) velocity_px_[j] *= static_cast<float>(options_.lost_velocity_decay);
-    const cv::Point2f centre = ok ? forward[i] : previous + velocity_px_[j];
+    if (!ok && !doubtful) velocity_px_[j] *= static_cast<float>(options_.lost_velocity_decay);
+    const cv::Point2f centre = ok || doubtful ? forward[i] : previous + velocity_px_[j];
     // A joint lost or doubtful is searched by its last good appearance: this re-acquires it exactly after an
     // occlusion instead of keeping the offset of the prediction.
     if ((was_lost || !ok) && Reacquire(j, image, centre, &found)) {
@@ -397,12 +476,18 @@ Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask) {
       confidence = was_lost ? previous_pose_.confidence[j]
                             : std::min(start_confidence_[j], previous_pose_.confidence[j] + options_.confidence_gain);
       lost_[j] = false;
+    } else if (doubtful) {
+      velocity_px_[j] = forward[i] - previous;
+      pose.joint_in_image_px[j] = forward[i];
+      confidence = previous_pose_.confidence[j] * options_.doubtful_confidence_factor;
+      lost_[j] = false;
     } else {
       pose.joint_in_image_px[j] = centre;  // constant-velocity prediction; the silhouette rules follow
       confidence = previous_pose_.confidence[j] * options_.lost_confidence_factor;
       lost_[j] = true;
     }
   }
+  if (options_.rigid_torso) FollowTorsoPlates(&pose);
   // Silhouette first (the limb-end rays start inside it), then the limb ends, then the bone bounds, and the
   // silhouette again for a joint the bone rule pulled out of it (e.g. into the gap of a bent elbow).
   const auto pull_inside = [&] {

@@ -18,6 +18,13 @@ struct TrackerOptions {
   double epsilon = 0.01;
   double min_eigen_threshold = 1e-4;
   double max_forward_backward_px = 1.5;  // Kalal et al. 2010: round trip must come back this close
+  // A round trip within this (and the appearance check passed) keeps the flow with confidence x
+  // doubtful_confidence_factor instead of declaring the joint lost (0 = strict). 3 px: on the shared
+  // synthetic clips 2D mean 2.29 -> 2.23 %, p95 7.65 -> 7.49 %; 6 px helps walk-perspective more but jump less.
+  double max_forward_backward_doubtful_px = 3;
+  float doubtful_confidence_factor = 0.9f;
+  // A lost neck, shoulder or hip follows the similarity transform of the torso joints still tracked.
+  bool rigid_torso = true;
   // Illumination: LK runs on a locally normalised image ((I - local mean) / local std), which is invariant
   // to a gain and an offset of the brightness over this radius. 0 runs on the raw grey image.
   double normalise_sigma_px = 8;
@@ -80,6 +87,7 @@ class JointTracker {
   cv::Mat Prepare(const cv::Mat& gray) const;
   std::vector<cv::Mat> Pyramid(const cv::Mat& image) const;
   bool Reacquire(int joint, const cv::Mat& image, cv::Point2f centre, cv::Point2f* found) const;
+  void FollowTorsoPlates(Pose2D* pose);
   void ApplyBoneLimits(Pose2D* pose);
   void ApplyExtremities(const cv::Mat& mask, Pose2D* pose);
   void ApplyArmEnds(const cv::Mat& mask, Pose2D* pose);

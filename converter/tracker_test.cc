@@ -92,9 +92,8 @@ struct TrackRun {
 
 // Tracks `frames` frames of the moving texture; `edit(frame_index, image, mask)` alters a frame first.
 template <typename Edit>
-TrackRun TrackMovingFigure(int frames, Edit edit) {
+TrackRun TrackMovingFigure(int frames, Edit edit, const TrackerOptions& options = {}) {
   const MovingTexture texture;
-  TrackerOptions options;
   JointTracker tracker(options, BoneLengthsPx());
   TrackRun run;
   for (int f = 0; f < frames; ++f) {
@@ -162,6 +161,39 @@ TEST(Tracker, OccludedJointIsReseededWithLowerConfidenceAndReacquired) {
   }
   for (int f = 0; f < 8; ++f) EXPECT_GT(run.tracked[f].confidence[occluded], 0.9f);
   ExpectTrackedWithin(run, 1.0f, occluded);
+}
+
+// The neck is hidden for ten frames under a patch of still, unrelated texture (a scarf, a shadow) while the
+// shoulders stay in view. It moves with the shoulders (rigid_torso), where its own decaying velocity guess
+// falls behind the moving figure.
+TEST(Tracker, LostNeckMovesWithTheShoulders) {
+  const int hidden = body::kNeck;
+  cv::Mat cover(25, 25, CV_8U);
+  cv::RNG(5).fill(cover, cv::RNG::UNIFORM, 0, 256);
+  cv::GaussianBlur(cover, cover, cv::Size(), 1.5);
+  const auto hide = [&](int f, const Pose2D& truth, cv::Mat* image, cv::Mat*) {
+    if (f >= 5 && f <= 14) {
+      const cv::Point c = truth.joint_in_image_px[hidden];
+      cover.copyTo((*image)(cv::Rect(c.x - 12, c.y - 12, 25, 25)));
+    }
+  };
+  TrackerOptions rigid, velocity_only;
+  velocity_only.rigid_torso = false;
+  const TrackRun with = TrackMovingFigure(15, hide, rigid);
+  const TrackRun without = TrackMovingFigure(15, hide, velocity_only);
+  int lost_frames = 0;
+  float worst_with = 0, worst_without = 0;
+  for (int f = 5; f <= 14; ++f) {
+    lost_frames += with.lost[f][hidden];
+    worst_with = std::max(worst_with, Distance(with.tracked[f].joint_in_image_px[hidden],
+                                               with.truth[f].joint_in_image_px[hidden]));
+    worst_without = std::max(worst_without, Distance(without.tracked[f].joint_in_image_px[hidden],
+                                                     without.truth[f].joint_in_image_px[hidden]));
+  }
+  EXPECT_GE(lost_frames, 8);  // the patch really hides it
+  EXPECT_LT(worst_with, 1.0f);
+  EXPECT_GT(worst_without, 3.0f);  // what the rule buys
+  ExpectTrackedWithin(with, 1.0f, hidden);
 }
 
 TEST(Tracker, JointOutsideTheSilhouetteIsPulledBackIn) {
