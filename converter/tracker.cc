@@ -399,6 +399,23 @@ void JointTracker::FollowTorsoPlates(Pose2D* pose) {
         to.push_back(p[k]);
       }
       const cv::Point2f previous = previous_pose_.joint_in_image_px[j];
+      if (from.empty()) {
+        // No partner on this plate: move with the mean shift of the other plate's tracked joints.
+        for (const auto& other : kTorsoPlates) {
+          if (&other == &plate) continue;
+          for (int k : other) {
+            if (k < 0 || lost_[k]) continue;
+            from.push_back(previous_pose_.joint_in_image_px[k]);
+            to.push_back(p[k]);
+          }
+        }
+        if (from.empty()) continue;
+        cv::Point2f shift(0, 0);
+        for (size_t i = 0; i < from.size(); ++i) shift += to[i] - from[i];
+        velocity_px_[j] = shift * (1.0f / from.size());
+        p[j] = previous + velocity_px_[j];
+        continue;
+      }
       if (from.size() == 1) {  // one partner (the other hip): move with it
         velocity_px_[j] = to[0] - from[0];
         p[j] = previous + velocity_px_[j];
@@ -423,6 +440,25 @@ void JointTracker::FollowTorsoPlates(Pose2D* pose) {
   }
 }
 
+// A lost elbow, knee or ankle moves with its parent, plus its own motion relative to the parent decayed as
+// a lost joint's velocity is: the parent carries the body's motion (a walk, a jump), which a decaying
+// velocity of the joint alone loses. Parents come first, so a chain follows its root. Not the wrists: a
+// waving hand's relative motion overshoots (byebye's right wrist 4.6 -> 5.7 %), and the arm-end rule
+// re-seeds them from the silhouette anyway.
+void JointTracker::FollowParents(const std::array<cv::Point2f, body::kJointCount>& velocity_before,
+                                 Pose2D* pose) {
+  for (int j : {body::kLeftElbow, body::kRightElbow, body::kLeftKnee, body::kLeftAnkle, body::kRightKnee,
+                body::kRightAnkle}) {
+    if (!lost_[j]) continue;
+    const int parent = body::kParents[j];
+    const cv::Point2f parent_shift = pose->joint_in_image_px[parent] - previous_pose_.joint_in_image_px[parent];
+    const cv::Point2f relative = (velocity_before[j] - velocity_before[parent]) *
+                                 static_cast<float>(options_.lost_velocity_decay);
+    velocity_px_[j] = parent_shift + relative;
+    pose->joint_in_image_px[j] = previous_pose_.joint_in_image_px[j] + velocity_px_[j];
+  }
+}
+
 Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask) {
   const cv::Mat image = Prepare(gray);
   std::vector<cv::Mat> pyramid = Pyramid(image);
@@ -439,6 +475,7 @@ Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask) {
                            options_.pyramid_levels, criteria, 0, options_.min_eigen_threshold);
 
   Pose2D pose = previous_pose_;
+  const auto velocity_before = velocity_px_;
   for (size_t i = 0; i < body::kTrackedJoints.size(); ++i) {
     const int j = body::kTrackedJoints[i];
     const bool flowed = status_forward[i] && status_backward[i] && InsideImage(forward[i], image.size());
@@ -488,6 +525,7 @@ Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask) {
     }
   }
   if (options_.rigid_torso) FollowTorsoPlates(&pose);
+  if (options_.limb_follows_parent) FollowParents(velocity_before, &pose);
   // Silhouette first (the limb-end rays start inside it), then the limb ends, then the bone bounds, and the
   // silhouette again for a joint the bone rule pulled out of it (e.g. into the gap of a bent elbow).
   const auto pull_inside = [&] {

@@ -25,6 +25,8 @@ struct TrackerOptions {
   float doubtful_confidence_factor = 0.9f;
   // A lost neck, shoulder or hip follows the similarity transform of the torso joints still tracked.
   bool rigid_torso = true;
+  // A lost elbow, knee or ankle moves with its parent plus its decaying motion relative to it.
+  bool limb_follows_parent = true;
   // Illumination: LK runs on a locally normalised image ((I - local mean) / local std), which is invariant
   // to a gain and an offset of the brightness over this radius. 0 runs on the raw grey image.
   double normalise_sigma_px = 8;
@@ -88,6 +90,7 @@ class JointTracker {
   std::vector<cv::Mat> Pyramid(const cv::Mat& image) const;
   bool Reacquire(int joint, const cv::Mat& image, cv::Point2f centre, cv::Point2f* found) const;
   void FollowTorsoPlates(Pose2D* pose);
+  void FollowParents(const std::array<cv::Point2f, body::kJointCount>& velocity_before, Pose2D* pose);
   void ApplyBoneLimits(Pose2D* pose);
   void ApplyExtremities(const cv::Mat& mask, Pose2D* pose);
   void ApplyArmEnds(const cv::Mat& mask, Pose2D* pose);

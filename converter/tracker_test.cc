@@ -196,6 +196,38 @@ TEST(Tracker, LostNeckMovesWithTheShoulders) {
   ExpectTrackedWithin(with, 1.0f, hidden);
 }
 
+// The same for a limb: an elbow hidden for ten frames moves with its shoulder (limb_follows_parent) and
+// keeps up with the walking figure; its decaying velocity alone falls behind.
+TEST(Tracker, LostElbowMovesWithItsShoulder) {
+  const int hidden = body::kLeftElbow;
+  cv::Mat cover(21, 21, CV_8U);
+  cv::RNG(9).fill(cover, cv::RNG::UNIFORM, 0, 256);
+  cv::GaussianBlur(cover, cover, cv::Size(), 1.5);
+  const auto hide = [&](int f, const Pose2D& truth, cv::Mat* image, cv::Mat*) {
+    if (f >= 5 && f <= 14) {
+      const cv::Point c = truth.joint_in_image_px[hidden];
+      cover.copyTo((*image)(cv::Rect(c.x - 10, c.y - 10, 21, 21)));
+    }
+  };
+  TrackerOptions follow, velocity_only;
+  velocity_only.limb_follows_parent = false;
+  const TrackRun with = TrackMovingFigure(15, hide, follow);
+  const TrackRun without = TrackMovingFigure(15, hide, velocity_only);
+  int lost_frames = 0;
+  float worst_with = 0, worst_without = 0;
+  for (int f = 5; f <= 14; ++f) {
+    lost_frames += with.lost[f][hidden];
+    worst_with = std::max(worst_with, Distance(with.tracked[f].joint_in_image_px[hidden],
+                                               with.truth[f].joint_in_image_px[hidden]));
+    worst_without = std::max(worst_without, Distance(without.tracked[f].joint_in_image_px[hidden],
+                                                     without.truth[f].joint_in_image_px[hidden]));
+  }
+  EXPECT_GE(lost_frames, 8);
+  EXPECT_LT(worst_with, 1.0f);
+  EXPECT_GT(worst_without, 3.0f);
+  ExpectTrackedWithin(with, 1.0f, hidden);
+}
+
 TEST(Tracker, JointOutsideTheSilhouetteIsPulledBackIn) {
   const int joint = body::kLeftElbow;
   cv::Mat last_mask;
