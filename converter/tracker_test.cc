@@ -163,69 +163,54 @@ TEST(Tracker, OccludedJointIsReseededWithLowerConfidenceAndReacquired) {
   ExpectTrackedWithin(run, 1.0f, occluded);
 }
 
-// The neck is hidden for ten frames under a patch of still, unrelated texture (a scarf, a shadow) while the
-// shoulders stay in view. It moves with the shoulders (rigid_torso), where its own decaying velocity guess
-// falls behind the moving figure.
-TEST(Tracker, LostNeckMovesWithTheShoulders) {
-  const int hidden = body::kNeck;
-  cv::Mat cover(25, 25, CV_8U);
+// Hides `joint` for frames 5-14 under a patch of still, unrelated texture (a scarf, a shadow) while the
+// rest of the figure walks on, and tracks it with `with_rule` and with `without_rule` (the rule off).
+// Returns the worst error of the hidden joint under each, after checking that it really was lost and that
+// every other joint stayed on track.
+std::pair<float, float> WorstErrorOfAHiddenJoint(int joint, int cover_px, const TrackerOptions& with_rule,
+                                                 const TrackerOptions& without_rule) {
+  cv::Mat cover(cover_px, cover_px, CV_8U);
   cv::RNG(5).fill(cover, cv::RNG::UNIFORM, 0, 256);
   cv::GaussianBlur(cover, cover, cv::Size(), 1.5);
   const auto hide = [&](int f, const Pose2D& truth, cv::Mat* image, cv::Mat*) {
     if (f >= 5 && f <= 14) {
-      const cv::Point c = truth.joint_in_image_px[hidden];
-      cover.copyTo((*image)(cv::Rect(c.x - 12, c.y - 12, 25, 25)));
+      const cv::Point c = truth.joint_in_image_px[joint];
+      cover.copyTo((*image)(cv::Rect(c.x - cover_px / 2, c.y - cover_px / 2, cover_px, cover_px)));
     }
   };
-  TrackerOptions rigid, velocity_only;
-  velocity_only.rigid_torso = false;
-  const TrackRun with = TrackMovingFigure(15, hide, rigid);
-  const TrackRun without = TrackMovingFigure(15, hide, velocity_only);
+  const TrackRun with = TrackMovingFigure(15, hide, with_rule);
+  const TrackRun without = TrackMovingFigure(15, hide, without_rule);
   int lost_frames = 0;
   float worst_with = 0, worst_without = 0;
   for (int f = 5; f <= 14; ++f) {
-    lost_frames += with.lost[f][hidden];
-    worst_with = std::max(worst_with, Distance(with.tracked[f].joint_in_image_px[hidden],
-                                               with.truth[f].joint_in_image_px[hidden]));
-    worst_without = std::max(worst_without, Distance(without.tracked[f].joint_in_image_px[hidden],
-                                                     without.truth[f].joint_in_image_px[hidden]));
+    lost_frames += with.lost[f][joint];
+    worst_with = std::max(worst_with, Distance(with.tracked[f].joint_in_image_px[joint],
+                                               with.truth[f].joint_in_image_px[joint]));
+    worst_without = std::max(worst_without, Distance(without.tracked[f].joint_in_image_px[joint],
+                                                     without.truth[f].joint_in_image_px[joint]));
   }
-  EXPECT_GE(lost_frames, 8);  // the patch really hides it
-  EXPECT_LT(worst_with, 1.0f);
-  EXPECT_GT(worst_without, 3.0f);  // what the rule buys
-  ExpectTrackedWithin(with, 1.0f, hidden);
+  EXPECT_GE(lost_frames, 8) << "the patch does not hide " << body::kFileNames[joint];
+  ExpectTrackedWithin(with, 1.0f, joint);
+  return {worst_with, worst_without};
 }
 
-// The same for a limb: an elbow hidden for ten frames moves with its shoulder (limb_follows_parent) and
-// keeps up with the walking figure; its decaying velocity alone falls behind.
+// A hidden neck moves with the shoulders (rigid_torso), where its own decaying velocity guess falls behind
+// the moving figure.
+TEST(Tracker, LostNeckMovesWithTheShoulders) {
+  TrackerOptions rigid, velocity_only;
+  velocity_only.rigid_torso = false;
+  const auto [with, without] = WorstErrorOfAHiddenJoint(body::kNeck, 25, rigid, velocity_only);
+  EXPECT_LT(with, 1.0f);
+  EXPECT_GT(without, 3.0f);  // what the rule buys
+}
+
+// The same for a limb: a hidden elbow moves with its shoulder (limb_follows_parent).
 TEST(Tracker, LostElbowMovesWithItsShoulder) {
-  const int hidden = body::kLeftElbow;
-  cv::Mat cover(21, 21, CV_8U);
-  cv::RNG(9).fill(cover, cv::RNG::UNIFORM, 0, 256);
-  cv::GaussianBlur(cover, cover, cv::Size(), 1.5);
-  const auto hide = [&](int f, const Pose2D& truth, cv::Mat* image, cv::Mat*) {
-    if (f >= 5 && f <= 14) {
-      const cv::Point c = truth.joint_in_image_px[hidden];
-      cover.copyTo((*image)(cv::Rect(c.x - 10, c.y - 10, 21, 21)));
-    }
-  };
   TrackerOptions follow, velocity_only;
   velocity_only.limb_follows_parent = false;
-  const TrackRun with = TrackMovingFigure(15, hide, follow);
-  const TrackRun without = TrackMovingFigure(15, hide, velocity_only);
-  int lost_frames = 0;
-  float worst_with = 0, worst_without = 0;
-  for (int f = 5; f <= 14; ++f) {
-    lost_frames += with.lost[f][hidden];
-    worst_with = std::max(worst_with, Distance(with.tracked[f].joint_in_image_px[hidden],
-                                               with.truth[f].joint_in_image_px[hidden]));
-    worst_without = std::max(worst_without, Distance(without.tracked[f].joint_in_image_px[hidden],
-                                                     without.truth[f].joint_in_image_px[hidden]));
-  }
-  EXPECT_GE(lost_frames, 8);
-  EXPECT_LT(worst_with, 1.0f);
-  EXPECT_GT(worst_without, 3.0f);
-  ExpectTrackedWithin(with, 1.0f, hidden);
+  const auto [with, without] = WorstErrorOfAHiddenJoint(body::kLeftElbow, 21, follow, velocity_only);
+  EXPECT_LT(with, 1.0f);
+  EXPECT_GT(without, 3.0f);
 }
 
 TEST(Tracker, JointOutsideTheSilhouetteIsPulledBackIn) {
