@@ -214,27 +214,30 @@ cv::Mat NoiseDistance(const cv::Mat& frame_bgr, const BackgroundModel& model, co
 
 namespace {
 
-// Weak pixels (distance > weak_threshold) connected to strong ones.
-cv::Mat Hysteresis(const cv::Mat& distance, const SegmentationOptions& options) {
-  const cv::Mat strong = distance > options.strong_threshold;
-  const cv::Mat weak = distance > options.weak_threshold;
+// The connected components of `candidates` that share at least one pixel with `seeds` (both CV_8U masks).
+cv::Mat BlobsTouching(const cv::Mat& candidates, const cv::Mat& seeds) {
   cv::Mat labels;
-  const std::vector<int> weak_areas = BlobAreas(weak, &labels);
-  std::vector<uint8_t> seeded(weak_areas.size(), 0);
-  for (int y = 0; y < strong.rows; ++y) {
-    const uint8_t* s = strong.ptr<uint8_t>(y);
+  const std::vector<int> areas = BlobAreas(candidates, &labels);
+  std::vector<uint8_t> touched(areas.size(), 0);
+  for (int y = 0; y < labels.rows; ++y) {
     const int* l = labels.ptr<int>(y);
-    for (int x = 0; x < strong.cols; ++x) {
-      if (s[x]) seeded[l[x]] = 1;
+    const uint8_t* s = seeds.ptr<uint8_t>(y);
+    for (int x = 0; x < labels.cols; ++x) {
+      if (l[x] > 0 && s[x]) touched[l[x]] = 1;
     }
   }
-  cv::Mat mask(distance.size(), CV_8U);
+  cv::Mat mask(candidates.size(), CV_8U);
   for (int y = 0; y < mask.rows; ++y) {
     const int* l = labels.ptr<int>(y);
     uint8_t* m = mask.ptr<uint8_t>(y);
-    for (int x = 0; x < mask.cols; ++x) m[x] = (l[x] > 0 && seeded[l[x]]) ? 255 : 0;
+    for (int x = 0; x < mask.cols; ++x) m[x] = (l[x] > 0 && touched[l[x]]) ? 255 : 0;
   }
   return mask;
+}
+
+// Weak pixels (distance > weak_threshold) connected to strong ones.
+cv::Mat Hysteresis(const cv::Mat& distance, const SegmentationOptions& options) {
+  return BlobsTouching(distance > options.weak_threshold, distance > options.strong_threshold);
 }
 
 }  // namespace
@@ -525,22 +528,7 @@ cv::Mat Segmenter::State::SegmentAroundGhost(const cv::Mat& frame_bgr, int* peop
     }
   }
   // Scene pixels the person's limbs reach out into, connected to the region.
-  cv::Mat labels_cc;
-  const std::vector<int> areas = BlobAreas(outside, &labels_cc);
-  std::vector<uint8_t> touches(areas.size(), 0);
-  for (int y = 0; y < region.rows; ++y) {
-    const int* l = labels_cc.ptr<int>(y);
-    const uint8_t* g = region.ptr<uint8_t>(y);
-    for (int x = 0; x < region.cols; ++x) {
-      if (l[x] > 0 && g[x]) touches[l[x]] = 1;
-    }
-  }
-  cv::Mat limbs(region.size(), CV_8U);
-  for (int y = 0; y < region.rows; ++y) {
-    const int* l = labels_cc.ptr<int>(y);
-    uint8_t* m = limbs.ptr<uint8_t>(y);
-    for (int x = 0; x < region.cols; ++x) m[x] = (l[x] > 0 && touches[l[x]]) ? 255 : 0;
-  }
+  const cv::Mat limbs = BlobsTouching(outside, region);
   cv::Mat labels(frame_bgr.size(), CV_8U, cv::Scalar(cv::GC_BGD));
   labels.setTo(cv::GC_PR_BGD, ghost | (distance >= 1.0));
   labels.setTo(cv::GC_PR_FGD, (ghost & region) | limbs);

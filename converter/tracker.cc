@@ -164,9 +164,9 @@ bool SilhouetteTip(const std::vector<cv::Point>& contour, cv::Point2f from_px, c
   return best > 0;
 }
 
-JointTracker::JointTracker(const TrackerOptions& options_in, const std::array<float, kJoints>& image_bone_max_px,
+JointTracker::JointTracker(const TrackerOptions& options, const std::array<float, kJoints>& image_bone_max_px,
                            double figure_height_px)
-    : options_(options_in), image_bone_max_px_(image_bone_max_px) {
+    : options_(options), image_bone_max_px_(image_bone_max_px) {
   namespace a = anthropometry;
   // The figure's height in pixels from the limb bounds, for the end lengths (joint -> silhouette tip).
   double sum = 0;
@@ -399,25 +399,22 @@ void JointTracker::FollowTorsoPlates(Pose2D* pose) {
         to.push_back(p[k]);
       }
       const cv::Point2f previous = previous_pose_.joint_in_image_px[j];
-      if (from.empty()) {
-        // No partner on this plate: move with the mean shift of the other plate's tracked joints.
-        for (const auto& other : kTorsoPlates) {
-          if (&other == &plate) continue;
-          for (int k : other) {
-            if (k < 0 || lost_[k]) continue;
-            from.push_back(previous_pose_.joint_in_image_px[k]);
-            to.push_back(p[k]);
+      if (from.size() < 2) {
+        // One partner (the other hip): move with it. None: with the mean shift of the other plate's tracked
+        // joints (jump often loses both hips).
+        if (from.empty()) {
+          for (const auto& other : kTorsoPlates) {
+            for (int k : other) {
+              if (&other == &plate || k < 0 || lost_[k]) continue;
+              from.push_back(previous_pose_.joint_in_image_px[k]);
+              to.push_back(p[k]);
+            }
           }
+          if (from.empty()) continue;
         }
-        if (from.empty()) continue;
         cv::Point2f shift(0, 0);
         for (size_t i = 0; i < from.size(); ++i) shift += to[i] - from[i];
         velocity_px_[j] = shift * (1.0f / from.size());
-        p[j] = previous + velocity_px_[j];
-        continue;
-      }
-      if (from.size() == 1) {  // one partner (the other hip): move with it
-        velocity_px_[j] = to[0] - from[0];
         p[j] = previous + velocity_px_[j];
         continue;
       }
