@@ -246,8 +246,11 @@ Frames ImageToMetres(const std::vector<Pose2D>& poses, const BodyScale& scale, c
       // Flag only a real excess (0.1 mm), not the rounding of a bone lying exactly in the image plane.
       clamped[j] = std::sqrt(d2) > scale.bone_length_m[j] + 1e-4;
       const double deadband = IsLimbBone(j) ? options.limb_deadband : options.torso_deadband;
-      const double d2_read = d2 / ((1 - deadband) * (1 - deadband));
+      const double margin_m = IsLimbBone(j) ? options.limb_noise_margin_m : 0;
+      const double d_read = std::sqrt(d2) / (1 - deadband) + margin_m;
+      const double d2_read = d_read * d_read;
       dz[j] = d2_read >= l2 ? 0 : std::sqrt(l2 - d2_read);
+
     }
   }
   return f;
@@ -291,13 +294,26 @@ double RigidityResidual(const std::array<glm::dvec3, kJoints>& xy, const std::ar
   return std::sqrt(sum / std::size(kTorsoBones));
 }
 
+// The abdomen's sideways image speed per frame, m/s (+ = to the image's right).
+std::vector<double> TravelSpeeds(const Frames& f, const LiftOptions& o) {
+  const int frames = static_cast<int>(f.xy.size());
+  const int half = std::max(1, static_cast<int>(std::lround(o.travel_window_s * o.frames_per_second)));
+  std::vector<double> speed(frames, 0.0);
+  for (int t = 0; t < frames; ++t) {
+    const int a = std::max(0, t - half), b = std::min(frames - 1, t + half);
+    if (b > a) speed[t] = (f.xy[b][body::kAbdomen].x - f.xy[a][body::kAbdomen].x) * o.frames_per_second / (b - a);
+  }
+  return speed;
+}
+
 }  // namespace
 
 bool LiftOptions::Check() const {
   return torso_deadband >= 0 && torso_deadband < 1 && limb_deadband >= 0 && limb_deadband < 1 &&
          max_sign_flip_dz_m >= 0 && min_sign_evidence >= 0 && undecided_sign_scale >= 0 &&
          undecided_sign_scale <= 1 && angle_limit_weight >= 0 && acceleration_weight >= 0 && prior_weight >= 0 && rigidity_weight >= 0 &&
-         hard_flip_cost > 0;
+         hard_flip_cost > 0 && limb_noise_margin_m >= 0 && travel_weight >= 0 && min_travel_speed_mps >= 0 &&
+         full_travel_speed_mps > min_travel_speed_mps && travel_window_s > 0 && frames_per_second > 0;
 }
 
 BodyScale EstimateBodyScale(const std::vector<Pose2D>& poses, double subject_height_m, int first_frame) {
@@ -346,6 +362,7 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, cons
   const double forward_z = facing == Facing::kFront ? 1 : -1;
   std::vector<std::array<glm::dvec3, kJoints>> world = f.xy;
   const auto place = [&](int t, int joint, int sign, double keep) {
+
     world[t][joint].z = world[t][kParents[joint]].z + sign * keep * forward_z * f.abs_dz[t][joint];
   };
 
@@ -358,8 +375,12 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, cons
     for (int j : kTorsoBones) torso.sign[s].push_back(TorsoSign(s, j));
   }
   const auto& L = scale.bone_length_m;
+  const std::vector<double> travel = TravelSpeeds(f, options);
   for (int t = 0; t < frames; ++t) {
     const auto& dz = f.abs_dz[t];
+    const double travel_strength =
+        std::clamp((std::abs(travel[t]) - options.min_travel_speed_mps) /
+                       (options.full_travel_speed_mps - options.min_travel_speed_mps), 0.0, 1.0);
     auto& unary = torso.unary.emplace_back(kTorsoStates, 0.0);
     auto& z = torso.joint_z.emplace_back(kTorsoStates);
     for (int s = 0; s < kTorsoStates; ++s) {
@@ -368,6 +389,16 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, cons
       // Rigid torso (residual in units of 5 cm), and a weak preference for leaning forward over back.
       unary[s] = options.rigidity_weight * RigidityResidual(f.xy[t], torso_z) / 0.05;
       if (s & 1) unary[s] += options.prior_weight * dz[body::kChest] / std::max(1e-9, L[body::kChest]);
+      if (travel_strength > 0) {
+        // Travelling right (+x), the left shoulder and hip are behind their parents and the right ones in
+        // front. Each side on its own: a cost on the left-right difference alone leaves "both forward" free.
+        const double travel_sign = travel[t] > 0 ? 1 : -1;
+        for (auto [joint, far_when_right] : {std::pair{body::kLeftShoulder, 1}, std::pair{body::kLeftHip, 1},
+                                             std::pair{body::kRightShoulder, -1}, std::pair{body::kRightHip, -1}}) {
+          const double wrong_m = std::max(0.0, far_when_right * travel_sign * (torso_z[joint] - torso_z[kParents[joint]]));
+          unary[s] += options.travel_weight * travel_strength * wrong_m / 0.05;
+        }
+      }
       for (int j : kTorsoBones) z[s].push_back(torso_z[j]);
     }
   }

@@ -70,8 +70,15 @@ glm::vec3 TruthRelative(const Pose3D& truth, int joint) {
   return truth[joint] - glm::vec3(0, 0, truth[body::kAbdomen].z);
 }
 
+// Options for exact (or nearly exact) 2D: no margin for tracking noise, so the geometry is tested exactly.
+LiftOptions ExactImage() {
+  LiftOptions options;
+  options.limb_noise_margin_m = 0;
+  return options;
+}
+
 Pose3D LiftOne(const Pose3D& truth, Facing facing = Facing::kFront) {
-  auto lifted = LiftSequence({Project(truth)}, TruthScale(), facing, {});
+  auto lifted = LiftSequence({Project(truth)}, TruthScale(), facing, ExactImage());
   EXPECT_TRUE(lifted.has_value());
   return lifted->front();
 }
@@ -113,21 +120,21 @@ TEST(Lift, AnUndecidedSignGivesNoDepthAndALimitDecidesIt) {
   };
   const Pose3D ambiguous = arm_raised(50);
   ASSERT_GT(ambiguous[body::kLeftWrist].z, 0.3f);
-  auto lifted = LiftSequence(std::vector<Pose2D>(10, Project(ambiguous)), TruthScale(), Facing::kFront, {});
+  auto lifted = LiftSequence(std::vector<Pose2D>(10, Project(ambiguous)), TruthScale(), Facing::kFront, ExactImage());
   ASSERT_TRUE(lifted.has_value());
   for (const Pose3D& pose : *lifted) {
     EXPECT_NEAR(pose[body::kLeftElbow].z, pose[body::kLeftShoulder].z, 1e-6);
     EXPECT_NEAR(pose[body::kLeftWrist].z, pose[body::kLeftShoulder].z, 1e-6);
   }
   // undecided_sign_scale = 1 keeps the guess (the paper's behaviour, with our sign choice).
-  LiftOptions guess;
+  LiftOptions guess = ExactImage();
   guess.undecided_sign_scale = 1;
   auto guessed = LiftSequence(std::vector<Pose2D>(10, Project(ambiguous)), TruthScale(), Facing::kFront, guess);
   ASSERT_TRUE(guessed.has_value());
   EXPECT_GT(std::abs(guessed->front()[body::kLeftElbow].z - guessed->front()[body::kLeftShoulder].z), 0.15f);
 
   const Pose3D decided_truth = arm_raised(80);
-  auto decided = LiftSequence(std::vector<Pose2D>(10, Project(decided_truth)), TruthScale(), Facing::kFront, {});
+  auto decided = LiftSequence(std::vector<Pose2D>(10, Project(decided_truth)), TruthScale(), Facing::kFront, ExactImage());
   ASSERT_TRUE(decided.has_value());
   for (int j : {body::kLeftElbow, body::kLeftWrist}) {
     EXPECT_NEAR(decided->front()[j].z, TruthRelative(decided_truth, j).z, 1e-3) << j;
@@ -190,7 +197,7 @@ TEST(Lift, SignsFollowASwingThroughTheImagePlaneAndIgnoreNoiseNearIt) {
   for (const Pose3D& pose : truth) image.push_back(Project(pose, &rng, 0.5));
   // As in the pipeline: 2D trajectories are smoothed before the lift, since |dz| amplifies noise near d = L.
   SmoothPoses2D(&image, 30, {});
-  LiftOptions options;
+  const LiftOptions options = ExactImage();
   auto result = LiftSequenceDetailed(image, TruthScale(), Facing::kFront, options);
   ASSERT_TRUE(result.has_value());
   int checked = 0, wrong = 0;
@@ -226,6 +233,80 @@ TEST(Lift, EstimatesScaleAndBonesRobustly) {
   EXPECT_NEAR(scale.origin_u_px, kImageOrigin.x, 1e-3);
   const BodyScale truth = TruthScale();
   for (int j = 1; j < body::kJointCount; ++j) EXPECT_NEAR(scale.bone_length_m[j], truth.bone_length_m[j], 5e-3) << j;
+}
+
+// Tracked limb joints drift by centimetres, and near d = s L that is a large false |dz|: a standing body
+// whose knees and wrists sit 2 cm off (each frame a little differently) would get legs and arms swung
+// 10+ cm out of the image plane. The noise margin keeps them in it, and a really foreshortened forearm
+// (60 degrees toward the camera) still gets most of its depth; the price is that bones within about 40
+// degrees of the image plane get none.
+TEST(Lift, TrackingNoiseNearTheImagePlaneGivesNoFalseDepth) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> drift_m(-0.02f, 0.02f);
+  Pose3D tilted = RestPose();
+  RotateBelow(&tilted, body::kRightElbow, AxisAngle(60, {0, 1, 0}));  // right forearm toward the camera
+  std::vector<Pose2D> image;
+  for (int f = 0; f < 40; ++f) {
+    Pose3D drifted = tilted;
+    for (int j : {body::kLeftKnee, body::kRightKnee, body::kLeftWrist}) drifted[j].y += drift_m(rng);
+    image.push_back(Project(drifted));
+  }
+  const auto worst_false_dz = [&](const LiftOptions& options, double* forearm_dz) {
+    auto result = LiftSequenceDetailed(image, TruthScale(), Facing::kFront, options);
+    EXPECT_TRUE(result.has_value());
+    double worst = 0;
+    *forearm_dz = 1e9;
+    for (const Pose3D& pose : result->poses) {
+      for (int j : {body::kLeftKnee, body::kRightKnee, body::kLeftWrist}) {
+        worst = std::max(worst, static_cast<double>(std::abs(pose[j].z - pose[body::kParents[j]].z)));
+      }
+      *forearm_dz = std::min(*forearm_dz, static_cast<double>(pose[body::kRightWrist].z - pose[body::kRightElbow].z));
+    }
+    return worst;
+  };
+  double forearm_exact = 0, forearm_default = 0;
+  EXPECT_GT(worst_false_dz(ExactImage(), &forearm_exact), 0.12);  // what the margin is for
+  EXPECT_LT(worst_false_dz(LiftOptions{}, &forearm_default), 0.03);
+  const double truth_forearm = tilted[body::kRightWrist].z - tilted[body::kRightElbow].z;
+  ASSERT_GT(truth_forearm, 0.15);
+  EXPECT_NEAR(forearm_exact, truth_forearm, 1e-3);
+  EXPECT_GT(forearm_default, 0.6 * truth_forearm);
+}
+
+// A body walking across the image, turned 60 degrees toward its direction of travel: its shoulder and hip
+// lines are well out of the image plane, and no joint limit says which shoulder is the near one. People walk
+// forward, so travelling right the subject's left side is the far one; travelling left, the near one.
+TEST(Lift, DirectionOfTravelTurnsTheShouldersAndHips) {
+  for (const double direction : {1.0, -1.0}) {
+    std::vector<Pose2D> image;
+    std::vector<Pose3D> truth;
+    for (int f = 0; f < 45; ++f) {
+      Pose3D pose = RestPose();
+      // Turned to face +x when travelling right: yaw +60 degrees about y (forward +z -> +x).
+      const glm::quat turn = AxisAngle(direction * 60, {0, 1, 0});
+      for (glm::vec3& p : pose) p = turn * p + glm::vec3(direction * 0.04f * f, 0, 0);  // 1.2 m/s at 30 fps
+      truth.push_back(pose);
+      image.push_back(Project(pose));
+    }
+    BodyScale scale = TruthScale();
+    scale.origin_u_px = image[0].joint_in_image_px[body::kAbdomen].x;
+    auto lifted = LiftSequence(image, scale, Facing::kFront, ExactImage());
+    ASSERT_TRUE(lifted.has_value());
+    for (size_t f = 0; f < truth.size(); ++f) {
+      for (int j : {body::kLeftShoulder, body::kRightShoulder, body::kLeftHip, body::kRightHip}) {
+        // Within the torso's deadband (the first 10 % of foreshortening gives no depth), so ~3 cm short.
+        const float true_z = TruthRelative(truth[f], j).z;
+        EXPECT_GT((*lifted)[f][j].z * true_z, 0) << "frame " << f << " joint " << j;
+        EXPECT_NEAR((*lifted)[f][j].z, true_z, 0.035) << "frame " << f << " joint " << j;
+      }
+    }
+    // Without the cue the turn is a coin toss, so it gets no depth.
+    LiftOptions no_cue = ExactImage();
+    no_cue.travel_weight = 0;
+    auto blind = LiftSequence(image, scale, Facing::kFront, no_cue);
+    ASSERT_TRUE(blind.has_value());
+    EXPECT_NEAR((*blind)[20][body::kLeftShoulder].z, 0, 1e-3);
+  }
 }
 
 // ---- Check on a shared clip: lift the truth's 2D and compare with its 3D (skips without ../shared). ----
@@ -282,7 +363,7 @@ TEST(Lift, SharedClipsFromTruth2D) {
       }
     }
     const BodyScale scale = EstimateBodyScale(image, truth["subject_height_m"].get<double>(), 0);
-    LiftOptions options;
+    const LiftOptions options = ExactImage();
     auto lifted = LiftSequence(image, scale, Facing::kFront, options);
     ASSERT_TRUE(lifted.has_value());
     // Also the sign-blind baseline (the paper's |dz|) to show what the sign rules buy.

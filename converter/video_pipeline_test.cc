@@ -91,10 +91,12 @@ EvalResult ResultOf(const VideoConvertReport& report) {
 class VideoPipeline : public ::testing::Test {
  protected:
   // `edit` may change the rendered frames on disk before the conversion.
-  void Convert(const SynthOptions& synth, int frames, const std::function<void(const RenderedClip&)>& edit = {}) {
+  void Convert(const SynthOptions& synth, int frames, const std::function<void(const RenderedClip&)>& edit = {},
+               const LiftOptions& lift = {}) {
     clip_ = Render(MarchingTake(frames), synth, folder_.path());
     if (edit) edit(clip_);
     VideoConvertOptions options;
+    options.lift = lift;
     options.input = clip_.frames_pattern;
     options.facing = "front";
     options.background_path = clip_.plate_path;
@@ -132,11 +134,16 @@ TEST_F(VideoPipeline, MarchingFigureIsTrackedAndLifted) {
   EXPECT_LT(scores_.pa_mpjpe_mm, 90);
 }
 
+// The march bends the shanks only 23 degrees out of the image plane: inside the default limb noise margin
+// (6 cm, set for the noisier tracks of the shared clips; even 2 cm flattens them, since the tracked shank
+// is a little long), which gives them no depth at all. This test is about the signs, so the margin is off.
 TEST_F(VideoPipeline, DepthSignsPutShanksBehindAndForearmsInFront) {
   SynthOptions synth;
   synth.width_px = 480;
   synth.height_px = 360;
-  Convert(synth, 60);
+  LiftOptions lift;
+  lift.limb_noise_margin_m = 0.0;
+  Convert(synth, 60, {}, lift);
   int knee_frames = 0, knee_right = 0, elbow_frames = 0, elbow_right = 0;
   for (size_t f = 0; f < clip_.truth.joints_in_world_m.size(); ++f) {
     const Pose3D& truth = clip_.truth.joints_in_world_m[f];
