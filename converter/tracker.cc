@@ -75,7 +75,9 @@ bool TrackerOptions::Check() const {
          doubtful_confidence_factor <= 1 && normalise_sigma_px >= 0 && normalise_std_floor > 0 &&
          reacquire_ncc <= 1 && search_radius_px >= 0 && lost_velocity_decay >= 0 && lost_velocity_decay <= 1 &&
          lost_confidence_factor >= 0 && lost_confidence_factor <= 1 && mask_search_px >= 0 && bone_slack >= 0 &&
-         extremity_slack >= 0 && extremity_slack < 1 && extremity_cone_cos < 1 && extremity_fan_deg >= 0;
+         extremity_slack >= 0 && extremity_slack < 1 && extremity_cone_cos < 1 && extremity_fan_deg >= 0 &&
+         extremity_min_limb >= 0 && arm_end_width_at >= 0 && arm_end_width_at <= 1 &&
+         arm_upper_arm_cone_deg >= 0 && arm_upper_arm_cone_deg < 180;
 }
 
 namespace {
@@ -289,7 +291,11 @@ void JointTracker::ApplyExtremities(const cv::Mat& mask, Pose2D* pose) {
     const float end = end_length_px_[e.joint];
     const cv::Point2f limb = p[e.joint] - p[e.parent];
     const float limb_px = Length(limb);
-    if (end <= 0 || limb_px < 1) continue;
+    // A limb much shorter than its bound points at the camera: its image direction is noise, and the
+    // silhouette's end is not along it (dribble's tracked wrist over its elbow was thrown 50-65 px onto the
+    // shirt). A lost one is still re-seeded (byebye's waving hand needs it: p95 2.5 -> 5.8 % without).
+    const bool points_at_camera = limb_px < options_.extremity_min_limb * image_bone_max_px_[e.joint];
+    if (end <= 0 || limb_px < 1 || (!lost_[e.joint] && points_at_camera)) continue;
     const cv::Point2f unit = limb / limb_px;
     const float slack = static_cast<float>(options_.extremity_slack), tol = static_cast<float>(options_.extremity_tolerance_px);
     const float longest = end * (1 + slack) + tol;
@@ -346,6 +352,8 @@ void JointTracker::ApplyArmEnds(const cv::Mat& mask, Pose2D* pose) {
     if (forearm <= 0 || hand <= 0) continue;
     const float reach = forearm + hand;
     const float max_exit = static_cast<float>(options_.arm_max_reach) * reach;
+    // The hand's width is measured inside the hand: at the wrist a hanging forearm may touch the torso.
+    const float width_at = static_cast<float>(options_.arm_end_width_at) * hand;
     // Thin ends of the mask within the arm's reach, one per run of neighbouring ray directions: the ray of
     // the run that reaches farthest points along the forearm (its neighbours leave through the side).
     std::vector<cv::Point2f> ends;
@@ -357,13 +365,18 @@ void JointTracker::ApplyArmEnds(const cv::Mat& mask, Pose2D* pose) {
     };
     const int steps = static_cast<int>(std::round(360 / options_.arm_ray_step_deg));
     int first_run_end = -1;
+    // The upper arm is a thin end too, seen from the elbow: rays near it are not the hand.
+    const cv::Point2f to_shoulder = p[kParents[elbow]] - p[elbow];
+    const float upper_px = Length(to_shoulder);
+    const float upper_cos = static_cast<float>(std::cos(options_.arm_upper_arm_cone_deg * M_PI / 180));
     for (int k = 0; k < steps; ++k) {
       const double a = k * options_.arm_ray_step_deg * M_PI / 180;
       const cv::Point2f unit(static_cast<float>(std::cos(a)), static_cast<float>(std::sin(a)));
       // Searched a little past the reach, so that an end right at it is seen leaving the mask.
       const float exit = RayExit(mask, p[elbow], unit, max_exit + options_.extremity_tolerance_px + 3);
-      const bool thin = exit >= options_.arm_min_reach * reach && exit <= max_exit + options_.extremity_tolerance_px &&
-                        WidthAcross(mask, p[elbow] + unit * std::max(1.0f, exit - hand), unit, max_width) <= max_width;
+      const bool along_upper_arm = upper_px > 1 && unit.dot(to_shoulder) > upper_cos * upper_px;
+      const bool thin = !along_upper_arm && exit >= options_.arm_min_reach * reach && exit <= max_exit + options_.extremity_tolerance_px &&
+                        WidthAcross(mask, p[elbow] + unit * std::max(1.0f, exit - width_at), unit, max_width) <= max_width;
       if (thin) {
         if (exit > run_best) run_best = exit, run_end = p[elbow] + unit * std::max(0.0f, exit - hand);
       } else {

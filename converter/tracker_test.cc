@@ -241,6 +241,71 @@ TEST(Tracker, BoneLengthLimitCatchesDrift) {
   EXPECT_LT(Distance(tracked.joint_in_image_px[body::kRightKnee], RestImagePose(kStep).joint_in_image_px[body::kRightKnee]), 1.0f);
 }
 
+// Tracks one frame of an unchanged textured image (so LK keeps every joint where it started) through the
+// silhouette `mask`, starting from `start`; what moves a joint is the silhouette rules alone.
+Pose2D SilhouetteRulesOnly(const Pose2D& start, const cv::Mat& mask, const TrackerOptions& options) {
+  const MovingTexture texture;
+  JointTracker tracker(options, BoneLengthsPx());
+  tracker.Start(texture.Frame({0, 0}), start, mask);
+  return tracker.Track(texture.Frame({0, 0}), mask);
+}
+
+// The rest pose with the left arm hanging straight, 25 degrees out from the body.
+Pose2D LeftArmHanging() {
+  Pose2D pose = RestImagePose({0, 0});
+  auto& p = pose.joint_in_image_px;
+  const auto bones = BoneLengthsPx();
+  const cv::Point2f down_and_out(std::sin(0.44f), std::cos(0.44f));
+  p[body::kLeftElbow] = p[body::kLeftShoulder] + down_and_out * bones[body::kLeftElbow];
+  p[body::kLeftWrist] = p[body::kLeftElbow] + down_and_out * bones[body::kLeftWrist];
+  return pose;
+}
+
+// A hanging forearm whose wrist touches the hip (dribble): the hand below it is the thin end, so the hand's
+// width is measured mid-hand. Measured at the wrist (arm_end_width_at = 1, as before) the touching hip
+// makes it look wide, and a wrist that slid up the forearm is not brought back. The slid wrist is nearer
+// to the upper arm's end than to the hand's, so this also needs the upper arm left out of the search.
+TEST(Tracker, HandWhoseWristTouchesTheHipIsStillFoundAsTheArmEnd) {
+  const Pose2D truth = LeftArmHanging();
+  cv::Mat mask = FigureMask(truth);
+  const cv::Point2f wrist = truth.joint_in_image_px[body::kLeftWrist];
+  const cv::Point2f hip = truth.joint_in_image_px[body::kLeftHip];
+  cv::rectangle(mask, cv::Point(cvRound(hip.x), cvRound(wrist.y) - 8), cv::Point(cvRound(wrist.x), cvRound(wrist.y) + 8),
+                255, -1);
+  Pose2D slid = truth;
+  slid.joint_in_image_px[body::kLeftWrist].y -= 16;  // slid up the forearm (LK on low-texture skin)
+  TrackerOptions mid_hand, at_wrist;
+  at_wrist.arm_end_width_at = 1;
+  const float error_mid = Distance(SilhouetteRulesOnly(slid, mask, mid_hand).joint_in_image_px[body::kLeftWrist], wrist);
+  const float error_at_wrist =
+      Distance(SilhouetteRulesOnly(slid, mask, at_wrist).joint_in_image_px[body::kLeftWrist], wrist);
+  EXPECT_LT(error_mid, 6.0f);       // the drawn hand's round cap puts its end ~5 px past the nominal one
+  EXPECT_GT(error_at_wrist, 9.0f);  // what measuring mid-hand buys
+}
+
+// A forearm pointing at the camera puts the wrist a few pixels from the elbow, in a direction that is noise.
+// The extremity rule would push the wrist along it to where the silhouette ends that way (here across a
+// patch of shirt beside it, as in dribble where it threw the wrist 50-65 px); a tracked wrist on such a
+// short limb is left alone.
+TEST(Tracker, WristOverItsElbowIsNotPushedAlongANoisyDirection) {
+  Pose2D pose = RestImagePose({0, 0});
+  auto& p = pose.joint_in_image_px;
+  const cv::Point2f noise_direction(0.6f, -0.8f);
+  p[body::kLeftWrist] = p[body::kLeftElbow] + noise_direction * 3.0f;
+  cv::Mat mask = FigureMask(pose);
+  // Shirt beside the foreshortened forearm: the ray along the noise direction leaves it ~45 px away.
+  const cv::Point2f far_end = p[body::kLeftWrist] + noise_direction * 45.0f;
+  cv::line(mask, p[body::kLeftWrist], far_end, 255, 20);
+  TrackerOptions guarded, unguarded;
+  unguarded.extremity_min_limb = 0;
+  const float moved_guarded =
+      Distance(SilhouetteRulesOnly(pose, mask, guarded).joint_in_image_px[body::kLeftWrist], p[body::kLeftWrist]);
+  const float moved_unguarded =
+      Distance(SilhouetteRulesOnly(pose, mask, unguarded).joint_in_image_px[body::kLeftWrist], p[body::kLeftWrist]);
+  EXPECT_LT(moved_guarded, 1.0f);
+  EXPECT_GT(moved_unguarded, 8.0f);  // what the guard buys
+}
+
 TEST(Tracker, DeriveTorsoJointsUsesTheAnthropometricProportions) {
   Pose2D pose = RestImagePose({0, 0});
   const Pose2D truth = pose;
