@@ -77,7 +77,7 @@ bool TrackerOptions::Check() const {
          lost_confidence_factor >= 0 && lost_confidence_factor <= 1 && mask_search_px >= 0 && bone_slack >= 0 &&
          extremity_slack >= 0 && extremity_slack < 1 && extremity_cone_cos < 1 && extremity_fan_deg >= 0 &&
          extremity_min_limb >= 0 && arm_end_width_at >= 0 && arm_end_width_at <= 1 &&
-         arm_upper_arm_cone_deg >= 0 && arm_upper_arm_cone_deg < 180;
+         arm_upper_arm_cone_deg >= 0 && arm_upper_arm_cone_deg < 180 && min_below_head >= 0 && min_below_head < 1;
 }
 
 namespace {
@@ -231,6 +231,7 @@ void JointTracker::Start(const cv::Mat& gray, const Pose2D& pose, const cv::Mat&
   previous_pyramid_ = Pyramid(previous_image_);
   previous_pose_ = pose;
   for (int j = 0; j < kJoints; ++j) start_confidence_[j] = std::max(pose.confidence[j], 0.5f);
+  for (int j = 0; j < kJoints; ++j) start_from_head_px_[j] = pose.joint_in_image_px[j] - pose.joint_in_image_px[body::kHead];
   velocity_px_.fill(cv::Point2f(0, 0));
   lost_.fill(false);
   StoreTemplates(previous_image_, pose, true);
@@ -397,6 +398,23 @@ void JointTracker::ApplyArmEnds(const cv::Mat& mask, Pose2D* pose) {
   }
 }
 
+// LK on a shoulder sees mostly the upper arm, so an arm raised overhead drags the shoulder up with it, and
+// the torso plates and the hips follow (jump: shoulders 25 px above the head). The head is the best-tracked
+// joint (hair and face have texture), and the neck and shoulders hang below it by nearly a constant amount:
+// a bowed head shortens it to about 2/3 (dribble, jump truth).
+void JointTracker::KeepShouldersBelowTheHead(Pose2D* pose) {
+  if (options_.min_below_head <= 0 || lost_[body::kHead]) return;
+  auto& p = pose->joint_in_image_px;
+  for (int j : {body::kNeck, body::kLeftShoulder, body::kRightShoulder}) {
+    const float start_below = start_from_head_px_[j].y;
+    if (start_below <= 0 || p[j].y - p[body::kHead].y >= options_.min_below_head * start_below) continue;
+    p[j] = p[body::kHead] + start_from_head_px_[j];
+    velocity_px_[j] = p[j] - previous_pose_.joint_in_image_px[j];
+    pose->confidence[j] *= options_.corrected_confidence_factor;
+    lost_[j] = false;  // placed, so the plates can lean on it
+  }
+}
+
 // A lost torso joint moves with the torso joints that were tracked, not by its own constant velocity: on
 // plain clothing the neck and hips are often lost for long stretches while the shoulders hold, and a
 // velocity guess drifts off (dribble's neck: 40 px over 100 frames).
@@ -534,6 +552,7 @@ Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask) {
       lost_[j] = true;
     }
   }
+  KeepShouldersBelowTheHead(&pose);
   if (options_.rigid_torso) FollowTorsoPlates(&pose);
   if (options_.limb_follows_parent) FollowParents(velocity_before, &pose);
   // Silhouette first (the limb-end rays start inside it), then the limb ends, then the bone bounds, and the

@@ -25,6 +25,9 @@ struct TrackerOptions {
   float doubtful_confidence_factor = 0.9f;
   // A lost neck, shoulder or hip follows the similarity transform of the torso joints still tracked.
   bool rigid_torso = true;
+  // The neck and shoulders stay below the head: one whose height below it falls under this x its height
+  // at the start has been dragged up by a raised arm, and is put back where it was relative to the head.
+  double min_below_head = 0.5;
   // A lost elbow, knee or ankle moves with its parent plus its decaying motion relative to it.
   bool limb_follows_parent = true;
   // Illumination: LK runs on a locally normalised image ((I - local mean) / local std), which is invariant
@@ -98,6 +101,7 @@ class JointTracker {
   cv::Mat Prepare(const cv::Mat& gray) const;
   std::vector<cv::Mat> Pyramid(const cv::Mat& image) const;
   bool Reacquire(int joint, const cv::Mat& image, cv::Point2f centre, cv::Point2f* found) const;
+  void KeepShouldersBelowTheHead(Pose2D* pose);
   void FollowTorsoPlates(Pose2D* pose);
   void FollowParents(const std::array<cv::Point2f, body::kJointCount>& velocity_before, Pose2D* pose);
   void ApplyBoneLimits(Pose2D* pose);
@@ -116,6 +120,7 @@ class JointTracker {
   std::array<cv::Point2f, body::kJointCount> velocity_px_{};
   std::array<cv::Mat, body::kJointCount> template_;  // last good patch (normalised image)
   std::array<bool, body::kJointCount> lost_{};
+  std::array<cv::Point2f, body::kJointCount> start_from_head_px_{};  // joint - head at Start
 };
 
 // Abdomen and chest image positions derived from the tracked ones (same rule as the first frame): both on

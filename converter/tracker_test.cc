@@ -306,6 +306,39 @@ TEST(Tracker, WristOverItsElbowIsNotPushedAlongANoisyDirection) {
   EXPECT_GT(moved_unguarded, 8.0f);  // what the guard buys
 }
 
+// Arms raised overhead drag the texture around the shoulders up (the upper arm fills the shoulder's LK
+// window) while the head stays: the shoulders and neck must not follow it up past the head.
+TEST(Tracker, ShouldersDraggedUpByTheArmsStayBelowTheHead) {
+  const MovingTexture texture;
+  const Pose2D start = RestImagePose({0, 0});
+  const auto& p = start.joint_in_image_px;
+  const cv::Mat first = texture.Frame({0, 0});
+  // The band from the neck down past the shoulders, moved up 15 px (the shoulders sit ~20 px below the
+  // head), except under the head's own LK window.
+  cv::Mat second = first.clone();
+  const int top = cvRound(p[body::kNeck].y) - 4, rows = 40, lift_px = 15;
+  const int head_x = cvRound(p[body::kHead].x), clear = 8;  // the 15 px windows below
+  for (const cv::Range columns : {cv::Range(0, head_x - clear), cv::Range(head_x + clear, first.cols)}) {
+    first(cv::Range(top, top + rows), columns).copyTo(second(cv::Range(top - lift_px, top - lift_px + rows), columns));
+  }
+  const auto track = [&](const TrackerOptions& options) {
+    JointTracker tracker(options, BoneLengthsPx());
+    tracker.Start(first, start, cv::Mat());
+    return tracker.Track(second, cv::Mat());
+  };
+  TrackerOptions anchored;
+  anchored.window_px = 15;  // this little figure's shoulders are 20 px from the head
+  TrackerOptions free = anchored;
+  free.min_below_head = 0;
+  const Pose2D kept = track(anchored), dragged = track(free);
+  EXPECT_LT(Distance(kept.joint_in_image_px[body::kHead], p[body::kHead]), 1.0f);
+  for (int j : {body::kLeftShoulder, body::kRightShoulder}) {
+    EXPECT_LT(Distance(kept.joint_in_image_px[j], p[j]), 1.0f) << body::kFileNames[j];
+    EXPECT_GT(p[j].y - dragged.joint_in_image_px[j].y, 10.0f) << body::kFileNames[j];  // what the rule buys
+    EXPECT_LT(kept.confidence[j], 1.0f) << body::kFileNames[j];
+  }
+}
+
 TEST(Tracker, DeriveTorsoJointsUsesTheAnthropometricProportions) {
   Pose2D pose = RestImagePose({0, 0});
   const Pose2D truth = pose;
