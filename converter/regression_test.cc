@@ -95,8 +95,8 @@ SynthOptions SmallClip(int frames) {
 TEST(AccuracyRegression, OrthographicFrontalWalk) {
   SynthOptions synth = SmallClip(60);
   synth.arm_angle_deg = 20;
-  // Measured: 2D mean 2.64 %, p95 9.88 %, PA-MPJPE 135.4 mm (first frame 3.85 %, MPJPE 161.8 mm).
-  ExpectWithin(synth, {.err2d_mean_pct = 3.2, .err2d_p95_pct = 11.9, .pa_mpjpe_mm = 163});
+  // Measured: 2D mean 2.59 %, p95 9.40 %, PA-MPJPE 124.9 mm (first frame 3.85 %, MPJPE 149.7 mm).
+  ExpectWithin(synth, {.err2d_mean_pct = 3.1, .err2d_p95_pct = 11.3, .pa_mpjpe_mm = 150});
 }
 
 TEST(AccuracyRegression, PerspectiveYawedWalkWithRaisedArms) {
@@ -106,8 +106,8 @@ TEST(AccuracyRegression, PerspectiveYawedWalkWithRaisedArms) {
   synth.yaw_deg = 15;
   synth.arm_angle_deg = 45;
   synth.seed = 7;
-  // Measured: 2D mean 3.25 %, p95 11.57 %, PA-MPJPE 146.4 mm (first frame 3.31 %, MPJPE 177.8 mm).
-  ExpectWithin(synth, {.err2d_mean_pct = 3.9, .err2d_p95_pct = 13.9, .pa_mpjpe_mm = 176});
+  // Measured: 2D mean 3.25 %, p95 11.57 %, PA-MPJPE 127.0 mm (first frame 3.31 %, MPJPE 159.9 mm).
+  ExpectWithin(synth, {.err2d_mean_pct = 3.9, .err2d_p95_pct = 13.9, .pa_mpjpe_mm = 152});
 }
 
 }  // namespace

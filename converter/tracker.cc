@@ -76,7 +76,7 @@ bool TrackerOptions::Check() const {
          reacquire_ncc <= 1 && search_radius_px >= 0 && lost_velocity_decay >= 0 && lost_velocity_decay <= 1 &&
          lost_confidence_factor >= 0 && lost_confidence_factor <= 1 && mask_search_px >= 0 && bone_slack >= 0 &&
          extremity_slack >= 0 && extremity_slack < 1 && extremity_cone_cos < 1 && extremity_fan_deg >= 0 &&
-         extremity_min_limb >= 0 && arm_end_width_at >= 0 && arm_end_width_at <= 1 &&
+         extremity_min_limb >= 0 &&
          arm_upper_arm_cone_deg >= 0 && arm_upper_arm_cone_deg < 180 && min_below_head >= 0 && min_below_head < 1;
 }
 
@@ -353,8 +353,6 @@ void JointTracker::ApplyArmEnds(const cv::Mat& mask, Pose2D* pose) {
     if (forearm <= 0 || hand <= 0) continue;
     const float reach = forearm + hand;
     const float max_exit = static_cast<float>(options_.arm_max_reach) * reach;
-    // The hand's width is measured inside the hand: at the wrist a hanging forearm may touch the torso.
-    const float width_at = static_cast<float>(options_.arm_end_width_at) * hand;
     // Thin ends of the mask within the arm's reach, one per run of neighbouring ray directions: the ray of
     // the run that reaches farthest points along the forearm (its neighbours leave through the side).
     std::vector<cv::Point2f> ends;
@@ -377,7 +375,7 @@ void JointTracker::ApplyArmEnds(const cv::Mat& mask, Pose2D* pose) {
       const float exit = RayExit(mask, p[elbow], unit, max_exit + options_.extremity_tolerance_px + 3);
       const bool along_upper_arm = upper_px > 1 && unit.dot(to_shoulder) > upper_cos * upper_px;
       const bool thin = !along_upper_arm && exit >= options_.arm_min_reach * reach && exit <= max_exit + options_.extremity_tolerance_px &&
-                        WidthAcross(mask, p[elbow] + unit * std::max(1.0f, exit - width_at), unit, max_width) <= max_width;
+                        WidthAcross(mask, p[elbow] + unit * std::max(1.0f, exit - hand), unit, max_width) <= max_width;
       if (thin) {
         if (exit > run_best) run_best = exit, run_end = p[elbow] + unit * std::max(0.0f, exit - hand);
       } else {

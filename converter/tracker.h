@@ -62,17 +62,14 @@ struct TrackerOptions {
   // corrected: the limb points at the camera, so its image direction says nothing about where the end is.
   double extremity_min_limb = 0.4;
   // Arm end (wrists): skin is low-texture, so LK slips onto the torso or a thigh. Rays from the elbow every
-  // arm_ray_step_deg that leave the mask as a thin end (width <= arm_end_width x figure height, measured
-  // arm_end_width_at x hand length before the exit) between min_reach and max_reach x (forearm + hand) mark where the hand is; the
+  // arm_ray_step_deg that leave the mask as a thin end (width <= arm_end_width x figure height, at hand
+  // length before the exit) between min_reach and max_reach x (forearm + hand) mark where the hand is; the
   // wrist moves to the nearest such end (hand length before it) when it is farther than arm_end_snap x
   // hand length from it. No end (a hand in front of the body) keeps the track.
   double arm_ray_step_deg = 5;
   double arm_end_width = 0.075;
   double arm_min_reach = 0.55, arm_max_reach = 1.1;
   double arm_end_snap = 0.6;
-  // Mid-hand: at the wrist (1.0, as before) a hanging forearm often touches the torso and the end is missed
-  // (dribble's left wrist 5.1 -> 4.1 %, byebye p95 3.0 -> 2.5 %).
-  double arm_end_width_at = 0.5;
   // Rays within this of the elbow -> shoulder direction are not searched: from the elbow, the upper arm is a
   // thin end as well, and a slid wrist may be nearer to it than to the hand.
   double arm_upper_arm_cone_deg = 30;

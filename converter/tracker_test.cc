@@ -250,37 +250,36 @@ Pose2D SilhouetteRulesOnly(const Pose2D& start, const cv::Mat& mask, const Track
   return tracker.Track(texture.Frame({0, 0}), mask);
 }
 
-// The rest pose with the left arm hanging straight, 25 degrees out from the body.
+// The rest pose with the left arm hanging straight, 45 degrees out from the body (clear of the torso).
 Pose2D LeftArmHanging() {
   Pose2D pose = RestImagePose({0, 0});
   auto& p = pose.joint_in_image_px;
   const auto bones = BoneLengthsPx();
-  const cv::Point2f down_and_out(std::sin(0.44f), std::cos(0.44f));
+  const cv::Point2f down_and_out(std::sin(0.79f), std::cos(0.79f));
   p[body::kLeftElbow] = p[body::kLeftShoulder] + down_and_out * bones[body::kLeftElbow];
   p[body::kLeftWrist] = p[body::kLeftElbow] + down_and_out * bones[body::kLeftWrist];
   return pose;
 }
 
-// A hanging forearm whose wrist touches the hip (dribble): the hand below it is the thin end, so the hand's
-// width is measured mid-hand. Measured at the wrist (arm_end_width_at = 1, as before) the touching hip
-// makes it look wide, and a wrist that slid up the forearm is not brought back. The slid wrist is nearer
-// to the upper arm's end than to the hand's, so this also needs the upper arm left out of the search.
-TEST(Tracker, HandWhoseWristTouchesTheHipIsStillFoundAsTheArmEnd) {
+// From the elbow the upper arm is a thin end of the silhouette too. A wrist that slid up a hanging forearm
+// to the elbow is nearer to the upper arm's end than to the hand's, and was moved there; rays near the upper arm are
+// left out of the search, so it goes back to the hand.
+TEST(Tracker, SlidWristGoesBackToTheHandNotUpTheUpperArm) {
   const Pose2D truth = LeftArmHanging();
-  cv::Mat mask = FigureMask(truth);
+  const cv::Mat mask = FigureMask(truth);
   const cv::Point2f wrist = truth.joint_in_image_px[body::kLeftWrist];
-  const cv::Point2f hip = truth.joint_in_image_px[body::kLeftHip];
-  cv::rectangle(mask, cv::Point(cvRound(hip.x), cvRound(wrist.y) - 8), cv::Point(cvRound(wrist.x), cvRound(wrist.y) + 8),
-                255, -1);
+  // Slid up the forearm almost to the elbow (LK on low-texture skin).
   Pose2D slid = truth;
-  slid.joint_in_image_px[body::kLeftWrist].y -= 16;  // slid up the forearm (LK on low-texture skin)
-  TrackerOptions mid_hand, at_wrist;
-  at_wrist.arm_end_width_at = 1;
-  const float error_mid = Distance(SilhouetteRulesOnly(slid, mask, mid_hand).joint_in_image_px[body::kLeftWrist], wrist);
-  const float error_at_wrist =
-      Distance(SilhouetteRulesOnly(slid, mask, at_wrist).joint_in_image_px[body::kLeftWrist], wrist);
-  EXPECT_LT(error_mid, 6.0f);       // the drawn hand's round cap puts its end ~5 px past the nominal one
-  EXPECT_GT(error_at_wrist, 9.0f);  // what measuring mid-hand buys
+  const cv::Point2f elbow = truth.joint_in_image_px[body::kLeftElbow];
+  slid.joint_in_image_px[body::kLeftWrist] = elbow + (wrist - elbow) * 0.05f;
+  TrackerOptions skip_upper_arm, search_everywhere;
+  search_everywhere.arm_upper_arm_cone_deg = 0;
+  const float error_skip =
+      Distance(SilhouetteRulesOnly(slid, mask, skip_upper_arm).joint_in_image_px[body::kLeftWrist], wrist);
+  const float error_everywhere =
+      Distance(SilhouetteRulesOnly(slid, mask, search_everywhere).joint_in_image_px[body::kLeftWrist], wrist);
+  EXPECT_LT(error_skip, 6.0f);         // the drawn hand's round cap puts its end ~5 px past the nominal one
+  EXPECT_GT(error_everywhere, 12.0f);  // what the rule buys
 }
 
 // A forearm pointing at the camera puts the wrist a few pixels from the elbow, in a direction that is noise.
