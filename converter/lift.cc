@@ -247,10 +247,9 @@ Frames ImageToMetres(const std::vector<Pose2D>& poses, const BodyScale& scale, c
       clamped[j] = std::sqrt(d2) > scale.bone_length_m[j] + 1e-4;
       const double deadband = IsLimbBone(j) ? options.limb_deadband : options.torso_deadband;
       const double margin_m = IsLimbBone(j) ? options.limb_noise_margin_m : 0;
-      const double d_read = std::sqrt(d2) / (1 - deadband) + margin_m;
-      const double d2_read = d_read * d_read;
+      const double d_read_m = std::sqrt(d2) / (1 - deadband) + margin_m;
+      const double d2_read = d_read_m * d_read_m;
       dz[j] = d2_read >= l2 ? 0 : std::sqrt(l2 - d2_read);
-
     }
   }
   return f;
@@ -295,15 +294,15 @@ double RigidityResidual(const std::array<glm::dvec3, kJoints>& xy, const std::ar
 }
 
 // The abdomen's sideways image speed per frame, m/s (+ = to the image's right).
-std::vector<double> TravelSpeeds(const Frames& f, const LiftOptions& o) {
+std::vector<double> TravelSpeedsMps(const Frames& f, const LiftOptions& o) {
   const int frames = static_cast<int>(f.xy.size());
-  const int half = std::max(1, static_cast<int>(std::lround(o.travel_window_s * o.frames_per_second)));
-  std::vector<double> speed(frames, 0.0);
+  const int half_window_frames = std::max(1, static_cast<int>(std::lround(o.travel_window_s * o.frames_per_second)));
+  std::vector<double> speed_mps(frames, 0.0);
   for (int t = 0; t < frames; ++t) {
-    const int a = std::max(0, t - half), b = std::min(frames - 1, t + half);
-    if (b > a) speed[t] = (f.xy[b][body::kAbdomen].x - f.xy[a][body::kAbdomen].x) * o.frames_per_second / (b - a);
+    const int a = std::max(0, t - half_window_frames), b = std::min(frames - 1, t + half_window_frames);
+    if (b > a) speed_mps[t] = (f.xy[b][body::kAbdomen].x - f.xy[a][body::kAbdomen].x) * o.frames_per_second / (b - a);
   }
-  return speed;
+  return speed_mps;
 }
 
 }  // namespace
@@ -362,7 +361,6 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, cons
   const double forward_z = facing == Facing::kFront ? 1 : -1;
   std::vector<std::array<glm::dvec3, kJoints>> world = f.xy;
   const auto place = [&](int t, int joint, int sign, double keep) {
-
     world[t][joint].z = world[t][kParents[joint]].z + sign * keep * forward_z * f.abs_dz[t][joint];
   };
 
@@ -375,11 +373,11 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, cons
     for (int j : kTorsoBones) torso.sign[s].push_back(TorsoSign(s, j));
   }
   const auto& L = scale.bone_length_m;
-  const std::vector<double> travel = TravelSpeeds(f, options);
+  const std::vector<double> travel_mps = TravelSpeedsMps(f, options);
   for (int t = 0; t < frames; ++t) {
     const auto& dz = f.abs_dz[t];
     const double travel_strength =
-        std::clamp((std::abs(travel[t]) - options.min_travel_speed_mps) /
+        std::clamp((std::abs(travel_mps[t]) - options.min_travel_speed_mps) /
                        (options.full_travel_speed_mps - options.min_travel_speed_mps), 0.0, 1.0);
     auto& unary = torso.unary.emplace_back(kTorsoStates, 0.0);
     auto& z = torso.joint_z.emplace_back(kTorsoStates);
@@ -392,7 +390,7 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, cons
       if (travel_strength > 0) {
         // Travelling right (+x), the left shoulder and hip are behind their parents and the right ones in
         // front. Each side on its own: a cost on the left-right difference alone leaves "both forward" free.
-        const double travel_sign = travel[t] > 0 ? 1 : -1;
+        const double travel_sign = travel_mps[t] > 0 ? 1 : -1;
         for (auto [joint, far_when_right] : {std::pair{body::kLeftShoulder, 1}, std::pair{body::kLeftHip, 1},
                                              std::pair{body::kRightShoulder, -1}, std::pair{body::kRightHip, -1}}) {
           const double wrong_m = std::max(0.0, far_when_right * travel_sign * (torso_z[joint] - torso_z[kParents[joint]]));

@@ -27,15 +27,17 @@ struct LiftOptions {
   // is read as d / (1 - deadband): the first `deadband` of foreshortening gives no depth. The torso and
   // head, nearly fronto-parallel in these clips and tracked with a few pixels of noise, need it most.
   double torso_deadband = 0.1;
-  double limb_deadband = 0;  // 0.1: jump from truth 2D 92 -> 68 mm but byebye 15 -> 40 mm
+  double limb_deadband = 0;  // 0.1 (first session): jump from truth 2D 92 -> 68 mm but byebye 15 -> 40 mm
   // A limb bone's image length is read this much longer (metres at the subject): tracked limb joints
   // drift a few centimetres, and at d = s L every centimetre of it is ~10 cm of false |dz|. Gains depth from
   // tracked 2D (byebye 92 -> 66 mm), costs it from exact 2D (dribble 40 -> 60 mm), and a limb bone within
-  // about 40 degrees of the image plane gets none (docs/depth-and-tracking.md). 0 for exact 2D.
+  // acos(1 - margin / L) of the image plane gets none: ~30 degrees for thigh and shank, ~40 for the
+  // forearm (docs/depth-and-tracking.md). 0 for exact 2D.
   double limb_noise_margin_m = 0.06;
   // People walk forward: while the abdomen travels sideways in the image faster than `min_travel_speed_mps`,
   // the shoulder and hip lines turn so that the subject's left side is the far one when travelling right
-  // (left = up x forward). Cost per 5 cm of a line's depth against that, full at `full_travel_speed_mps`.
+  // (left = up x forward). Cost per 5 cm of each shoulder's or hip's depth (from its parent) against that,
+  // full at `full_travel_speed_mps`.
   double travel_weight = 1;
   double min_travel_speed_mps = 0.25;
   double full_travel_speed_mps = 0.6;

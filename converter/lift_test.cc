@@ -236,19 +236,21 @@ TEST(Lift, EstimatesScaleAndBonesRobustly) {
 }
 
 // Tracked limb joints drift by centimetres, and near d = s L that is a large false |dz|: a standing body
-// whose knees and wrists sit 2 cm off (each frame a little differently) would get legs and arms swung
-// 10+ cm out of the image plane. The noise margin keeps them in it, and a really foreshortened forearm
-// (60 degrees toward the camera) still gets most of its depth; the price is that bones within about 40
-// degrees of the image plane get none.
+// whose knees and wrist drift up to 2 cm would get legs and arms swung 10+ cm out of the image plane. The
+// noise margin keeps them in it, and a really foreshortened forearm (60 degrees toward the camera) still
+// gets most of its depth; the price is that bones within ~30-40 degrees of the image plane get none.
 TEST(Lift, TrackingNoiseNearTheImagePlaneGivesNoFalseDepth) {
-  std::mt19937 rng(3);
-  std::uniform_real_distribution<float> drift_m(-0.02f, 0.02f);
+  // Slow drift, as tracked joints have it: up to 2 cm, each joint on its own 40-frame cycle.
   Pose3D tilted = RestPose();
   RotateBelow(&tilted, body::kRightElbow, AxisAngle(60, {0, 1, 0}));  // right forearm toward the camera
   std::vector<Pose2D> image;
   for (int f = 0; f < 40; ++f) {
     Pose3D drifted = tilted;
-    for (int j : {body::kLeftKnee, body::kRightKnee, body::kLeftWrist}) drifted[j].y += drift_m(rng);
+    float phase = 0;
+    for (int j : {body::kLeftKnee, body::kRightKnee, body::kLeftWrist}) {
+      drifted[j].y += 0.02f * std::sin(2 * static_cast<float>(M_PI) * f / 40 + phase);
+      phase += 2.1f;
+    }
     image.push_back(Project(drifted));
   }
   const auto worst_false_dz = [&](const LiftOptions& options, double* forearm_dz) {
@@ -264,13 +266,13 @@ TEST(Lift, TrackingNoiseNearTheImagePlaneGivesNoFalseDepth) {
     }
     return worst;
   };
-  double forearm_exact = 0, forearm_default = 0;
-  EXPECT_GT(worst_false_dz(ExactImage(), &forearm_exact), 0.12);  // what the margin is for
-  EXPECT_LT(worst_false_dz(LiftOptions{}, &forearm_default), 0.03);
-  const double truth_forearm = tilted[body::kRightWrist].z - tilted[body::kRightElbow].z;
-  ASSERT_GT(truth_forearm, 0.15);
-  EXPECT_NEAR(forearm_exact, truth_forearm, 1e-3);
-  EXPECT_GT(forearm_default, 0.6 * truth_forearm);
+  double forearm_exact_m = 0, forearm_default_m = 0;
+  EXPECT_GT(worst_false_dz(ExactImage(), &forearm_exact_m), 0.12);  // what the margin is for
+  EXPECT_LT(worst_false_dz(LiftOptions{}, &forearm_default_m), 0.03);
+  const double truth_forearm_m = tilted[body::kRightWrist].z - tilted[body::kRightElbow].z;
+  ASSERT_GT(truth_forearm_m, 0.15);
+  EXPECT_NEAR(forearm_exact_m, truth_forearm_m, 1e-3);
+  EXPECT_GT(forearm_default_m, 0.6 * truth_forearm_m);
 }
 
 // A body walking across the image, turned 60 degrees toward its direction of travel: its shoulder and hip
@@ -305,7 +307,11 @@ TEST(Lift, DirectionOfTravelTurnsTheShouldersAndHips) {
     no_cue.travel_weight = 0;
     auto blind = LiftSequence(image, scale, Facing::kFront, no_cue);
     ASSERT_TRUE(blind.has_value());
-    EXPECT_NEAR((*blind)[20][body::kLeftShoulder].z, 0, 1e-3);
+    for (const Pose3D& pose : *blind) {
+      for (int j : {body::kLeftShoulder, body::kRightShoulder, body::kLeftHip, body::kRightHip}) {
+        EXPECT_NEAR(pose[j].z, 0, 1e-3) << body::kFileNames[j];
+      }
+    }
   }
 }
 
@@ -407,10 +413,10 @@ TEST(Lift, SharedClipsFromTruth2D) {
                     scale.bone_length_m[j], true_l, abs_err, sign_wrong, sign_checked);
       }
     }
-    // walk-across is seen from the side, where facing front is not true: reported, not checked.
-    if (std::string(name) != "walk-across") {
-      EXPECT_LT(pa, 0.12) << name;
-    }
+    // Bounds: the PA-MPJPE measured in the third session (dribble 36, byebye 20, jump 118, walk-across 40 mm;
+    // walk-across, seen from the side, only since the direction of travel decides its turn) plus ~20 %.
+    const double bound_m = std::string(name) == "jump" ? 0.14 : std::string(name) == "byebye" ? 0.03 : 0.05;
+    EXPECT_LT(pa, bound_m) << name;
   }
 }
 

@@ -232,6 +232,11 @@ void JointTracker::Start(const cv::Mat& gray, const Pose2D& pose, const cv::Mat&
   previous_pose_ = pose;
   for (int j = 0; j < kJoints; ++j) start_confidence_[j] = std::max(pose.confidence[j], 0.5f);
   for (int j = 0; j < kJoints; ++j) start_from_head_px_[j] = pose.joint_in_image_px[j] - pose.joint_in_image_px[body::kHead];
+  // The head anchors the shoulders only if it was placed with confidence and sits a plausible height above
+  // them (a head placed on the background would pin the shoulders to a wrong point every frame).
+  const float neck_below_px = start_from_head_px_[body::kNeck].y;
+  head_anchors_ = pose.confidence[body::kHead] >= 0.5f && neck_below_px > 0 &&
+                  (image_bone_max_px_[body::kHead] <= 0 || neck_below_px <= 2 * image_bone_max_px_[body::kHead]);
   velocity_px_.fill(cv::Point2f(0, 0));
   lost_.fill(false);
   StoreTemplates(previous_image_, pose, true);
@@ -292,9 +297,9 @@ void JointTracker::ApplyExtremities(const cv::Mat& mask, Pose2D* pose) {
     const float end = end_length_px_[e.joint];
     const cv::Point2f limb = p[e.joint] - p[e.parent];
     const float limb_px = Length(limb);
-    // A limb much shorter than its bound points at the camera: its image direction is noise, and the
-    // silhouette's end is not along it (dribble's tracked wrist over its elbow was thrown 50-65 px onto the
-    // shirt). A lost one is still re-seeded (byebye's waving hand needs it: p95 2.5 -> 5.8 % without).
+    // A limb (or the head over the neck) much shorter than its bound points at the camera: its image
+    // direction is noise, and the silhouette's end is not along it (dribble's tracked wrist over its elbow
+    // was thrown 50-65 px onto the shirt). A lost one is still re-seeded (byebye's waving hand needs it: p95 2.5 -> 5.8 % without).
     const bool points_at_camera = limb_px < options_.extremity_min_limb * image_bone_max_px_[e.joint];
     if (end <= 0 || limb_px < 1 || (!lost_[e.joint] && points_at_camera)) continue;
     const cv::Point2f unit = limb / limb_px;
@@ -379,7 +384,8 @@ void JointTracker::ApplyArmEnds(const cv::Mat& mask, Pose2D* pose) {
       if (thin) {
         if (exit > run_best) run_best = exit, run_end = p[elbow] + unit * std::max(0.0f, exit - hand);
       } else {
-        if (first_run_end < 0) first_run_end = k;
+        // The upper arm's cone ends a run but says nothing about the mask (a bad one is thin everywhere).
+        if (first_run_end < 0 && !along_upper_arm) first_run_end = k;
         close_run();
       }
     }
@@ -401,11 +407,11 @@ void JointTracker::ApplyArmEnds(const cv::Mat& mask, Pose2D* pose) {
 // joint (hair and face have texture), and the neck and shoulders hang below it by nearly a constant amount:
 // a bowed head shortens it to about 2/3 (dribble, jump truth).
 void JointTracker::KeepShouldersBelowTheHead(Pose2D* pose) {
-  if (options_.min_below_head <= 0 || lost_[body::kHead]) return;
+  if (options_.min_below_head <= 0 || !head_anchors_ || lost_[body::kHead]) return;
   auto& p = pose->joint_in_image_px;
   for (int j : {body::kNeck, body::kLeftShoulder, body::kRightShoulder}) {
-    const float start_below = start_from_head_px_[j].y;
-    if (start_below <= 0 || p[j].y - p[body::kHead].y >= options_.min_below_head * start_below) continue;
+    const float start_below_px = start_from_head_px_[j].y;
+    if (start_below_px <= 0 || p[j].y - p[body::kHead].y >= options_.min_below_head * start_below_px) continue;
     p[j] = p[body::kHead] + start_from_head_px_[j];
     velocity_px_[j] = p[j] - previous_pose_.joint_in_image_px[j];
     pose->confidence[j] *= options_.corrected_confidence_factor;

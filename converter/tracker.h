@@ -27,6 +27,7 @@ struct TrackerOptions {
   bool rigid_torso = true;
   // The neck and shoulders stay below the head: one whose height below it falls under this x its height
   // at the start has been dragged up by a raised arm, and is put back where it was relative to the head.
+  // Not scaled for a figure that shrinks with distance (a figure at half its start size would trigger it).
   double min_below_head = 0.5;
   // A lost elbow, knee or ankle moves with its parent plus its decaying motion relative to it.
   bool limb_follows_parent = true;
@@ -44,7 +45,7 @@ struct TrackerOptions {
   float lost_confidence_factor = 0.5f;  // confidence x this per lost frame
   float reacquired_confidence_factor = 0.8f;
   float confidence_gain = 0.2f;         // per well-tracked frame, up to the joint's start confidence
-  float corrected_confidence_factor = 0.8f;  // a joint moved by the bone or extremity rule
+  float corrected_confidence_factor = 0.8f;  // a joint moved by the bone, extremity, arm-end or head rule
   // Silhouette: a joint outside the mask moves to the nearest mask pixel within this radius.
   int mask_search_px = 60;
   double bone_slack = 0.05;  // image bone may exceed image_bone_max_px by this fraction before clamping
@@ -118,6 +119,7 @@ class JointTracker {
   std::array<cv::Mat, body::kJointCount> template_;  // last good patch (normalised image)
   std::array<bool, body::kJointCount> lost_{};
   std::array<cv::Point2f, body::kJointCount> start_from_head_px_{};  // joint - head at Start
+  bool head_anchors_ = false;  // KeepShouldersBelowTheHead applies (set by Start)
 };
 
 // Abdomen and chest image positions derived from the tracked ones (same rule as the first frame): both on

@@ -274,12 +274,12 @@ TEST(Tracker, SlidWristGoesBackToTheHandNotUpTheUpperArm) {
   slid.joint_in_image_px[body::kLeftWrist] = elbow + (wrist - elbow) * 0.05f;
   TrackerOptions skip_upper_arm, search_everywhere;
   search_everywhere.arm_upper_arm_cone_deg = 0;
-  const float error_skip =
+  const float error_skip_px =
       Distance(SilhouetteRulesOnly(slid, mask, skip_upper_arm).joint_in_image_px[body::kLeftWrist], wrist);
-  const float error_everywhere =
+  const float error_everywhere_px =
       Distance(SilhouetteRulesOnly(slid, mask, search_everywhere).joint_in_image_px[body::kLeftWrist], wrist);
-  EXPECT_LT(error_skip, 6.0f);         // the drawn hand's round cap puts its end ~5 px past the nominal one
-  EXPECT_GT(error_everywhere, 12.0f);  // what the rule buys
+  EXPECT_LT(error_skip_px, 6.0f);         // the drawn hand's round cap puts its end ~5 px past the nominal one
+  EXPECT_GT(error_everywhere_px, 12.0f);  // what the rule buys
 }
 
 // A forearm pointing at the camera puts the wrist a few pixels from the elbow, in a direction that is noise.
@@ -297,16 +297,17 @@ TEST(Tracker, WristOverItsElbowIsNotPushedAlongANoisyDirection) {
   cv::line(mask, p[body::kLeftWrist], far_end, 255, 20);
   TrackerOptions guarded, unguarded;
   unguarded.extremity_min_limb = 0;
-  const float moved_guarded =
+  const float moved_guarded_px =
       Distance(SilhouetteRulesOnly(pose, mask, guarded).joint_in_image_px[body::kLeftWrist], p[body::kLeftWrist]);
-  const float moved_unguarded =
+  const float moved_unguarded_px =
       Distance(SilhouetteRulesOnly(pose, mask, unguarded).joint_in_image_px[body::kLeftWrist], p[body::kLeftWrist]);
-  EXPECT_LT(moved_guarded, 1.0f);
-  EXPECT_GT(moved_unguarded, 8.0f);  // what the guard buys
+  EXPECT_LT(moved_guarded_px, 1.0f);
+  EXPECT_GT(moved_unguarded_px, 8.0f);  // what the guard buys
 }
 
 // Arms raised overhead drag the texture around the shoulders up (the upper arm fills the shoulder's LK
-// window) while the head stays: the shoulders and neck must not follow it up past the head.
+// window) while the head stays: the shoulders must not follow it up past the head. (The neck sits under
+// the head's own window here, which is left still, so only the shoulders are checked.)
 TEST(Tracker, ShouldersDraggedUpByTheArmsStayBelowTheHead) {
   const MovingTexture texture;
   const Pose2D start = RestImagePose({0, 0});
@@ -315,10 +316,11 @@ TEST(Tracker, ShouldersDraggedUpByTheArmsStayBelowTheHead) {
   // The band from the neck down past the shoulders, moved up 15 px (the shoulders sit ~20 px below the
   // head), except under the head's own LK window.
   cv::Mat second = first.clone();
-  const int top = cvRound(p[body::kNeck].y) - 4, rows = 40, lift_px = 15;
-  const int head_x = cvRound(p[body::kHead].x), clear = 8;  // the 15 px windows below
-  for (const cv::Range columns : {cv::Range(0, head_x - clear), cv::Range(head_x + clear, first.cols)}) {
-    first(cv::Range(top, top + rows), columns).copyTo(second(cv::Range(top - lift_px, top - lift_px + rows), columns));
+  const int top_px = cvRound(p[body::kNeck].y) - 4, rows_px = 40, lift_px = 15;
+  const int head_x_px = cvRound(p[body::kHead].x), clear_px = 8;  // the 15 px windows below
+  for (const cv::Range columns : {cv::Range(0, head_x_px - clear_px), cv::Range(head_x_px + clear_px, first.cols)}) {
+    first(cv::Range(top_px, top_px + rows_px), columns)
+        .copyTo(second(cv::Range(top_px - lift_px, top_px - lift_px + rows_px), columns));
   }
   const auto track = [&](const TrackerOptions& options) {
     JointTracker tracker(options, BoneLengthsPx());
@@ -327,9 +329,9 @@ TEST(Tracker, ShouldersDraggedUpByTheArmsStayBelowTheHead) {
   };
   TrackerOptions anchored;
   anchored.window_px = 15;  // this little figure's shoulders are 20 px from the head
-  TrackerOptions free = anchored;
-  free.min_below_head = 0;
-  const Pose2D kept = track(anchored), dragged = track(free);
+  TrackerOptions unanchored = anchored;
+  unanchored.min_below_head = 0;
+  const Pose2D kept = track(anchored), dragged = track(unanchored);
   EXPECT_LT(Distance(kept.joint_in_image_px[body::kHead], p[body::kHead]), 1.0f);
   for (int j : {body::kLeftShoulder, body::kRightShoulder}) {
     EXPECT_LT(Distance(kept.joint_in_image_px[j], p[j]), 1.0f) << body::kFileNames[j];
