@@ -299,7 +299,8 @@ void JointTracker::ApplyExtremities(const cv::Mat& mask, Pose2D* pose) {
     const float limb_px = Length(limb);
     // A limb (or the head over the neck) much shorter than its bound points at the camera: its image
     // direction is noise, and the silhouette's end is not along it (dribble's tracked wrist over its elbow
-    // was thrown 50-65 px onto the shirt). A lost one is still re-seeded (byebye's waving hand needs it: p95 2.5 -> 5.8 % without).
+    // was thrown 50-65 px onto the shirt). A lost one is still re-seeded: byebye's waving hand needs it
+    // (p95 2.5 -> 5.8 % without, measured in a variant since dropped).
     const bool points_at_camera = limb_px < options_.extremity_min_limb * image_bone_max_px_[e.joint];
     if (end <= 0 || limb_px < 1 || (!lost_[e.joint] && points_at_camera)) continue;
     const cv::Point2f unit = limb / limb_px;
