@@ -501,9 +501,17 @@ cv::Mat Segmenter::State::SegmentAroundGhost(const cv::Mat& frame_bgr, int* peop
   const cv::Mat& ghost = working.ghost;
   const int r = MorphologyRadius(frame_bgr.size());
   cv::Mat distance = NoiseDistance(frame_bgr, working, o);
+  // The median shows the person inside the ghost (the model dilated it by 2r: undo that), so a ghost
+  // pixel that matches the median most likely shows the person now too; one that differs shows either
+  // the scene the person uncovered or another part of them, and is left to grabCut.
+  cv::Mat core_ghost;
+  cv::erode(ghost, core_ghost, Disk(2 * r));
+  cv::Mat as_median = core_ghost & (distance < o.weak_threshold);
+  cv::morphologyEx(as_median, as_median, cv::MORPH_OPEN, Disk(r));
   distance.setTo(0, ghost);
-  cv::Mat outside = Hysteresis(distance, o);
-  cv::morphologyEx(outside, outside, cv::MORPH_OPEN, Disk(r));
+  cv::Mat weak = distance > o.weak_threshold;
+  cv::morphologyEx(weak, weak, cv::MORPH_OPEN, Disk(r));
+  const cv::Mat outside = BlobsTouching(weak, distance > o.strong_threshold);
 
   cv::Mat region = cv::Mat::zeros(frame_bgr.size(), CV_8U), sure = cv::Mat::zeros(frame_bgr.size(), CV_8U);
   if (!previous_mask.empty()) {
@@ -523,12 +531,21 @@ cv::Mat Segmenter::State::SegmentAroundGhost(const cv::Mat& frame_bgr, int* peop
       sure(core & cv::Rect(0, 0, frame_bgr.cols, frame_bgr.rows)).setTo(255);
       sure &= ghost;
     } else {
-      region = ghost.clone();
+      // No detection on the ghost: the person is what matches the median in it, and what differs
+      // strongly from the scene next to it.
+      cv::Mat next_to_ghost;
+      cv::dilate(ghost, next_to_ghost, Disk(r));  // `outside` excludes the ghost: look one radius out
+      region = as_median | BlobsTouching(outside, next_to_ghost);
       *people = 1;
     }
   }
-  // Scene pixels the person's limbs reach out into, connected to the region.
-  const cv::Mat limbs = BlobsTouching(outside, region);
+  region |= as_median;
+  // Scene pixels the person's limbs reach out into, connected to what is surely or most likely the
+  // person. Weak ones count too: the trunk that would seed them with a plate is hidden in the ghost.
+  cv::Mat anchor = (region & (ghost | outside)) | sure;
+  if (!previous_mask.empty()) anchor |= previous_mask;
+  cv::dilate(anchor, anchor, Disk(r));
+  const cv::Mat limbs = BlobsTouching(weak, anchor);
   cv::Mat labels(frame_bgr.size(), CV_8U, cv::Scalar(cv::GC_BGD));
   labels.setTo(cv::GC_PR_BGD, ghost | (distance >= 1.0));
   labels.setTo(cv::GC_PR_FGD, (ghost & region) | limbs);
@@ -537,7 +554,11 @@ cv::Mat Segmenter::State::SegmentAroundGhost(const cv::Mat& frame_bgr, int* peop
   labels.setTo(cv::GC_FGD, sure | (inner_limbs & (distance > o.strong_threshold)));
   const cv::Rect roi = PaddedBox(cv::boundingRect(region | limbs), 0.1, frame_bgr.size());
   cv::Mat mask = RunGrabCut(frame_bgr, labels, roi, o.refine_max_dimension_px, o.refine_iterations + 1);
-  if (mask.empty()) mask = region & (ghost | limbs);
+  // Outside the ghost the background is known, and the noise-calibrated distance is as trustworthy as
+  // with a plate: grabCut, whose colour models cannot tell low-contrast trousers from the floor, may
+  // add to it but not take it away.
+  if (mask.empty()) mask = region & ghost;
+  mask |= limbs;
   cv::morphologyEx(mask, mask, cv::MORPH_OPEN, Disk(r));
   mask = LargestBlobFilled(mask);
   previous_mask = mask;

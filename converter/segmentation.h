@@ -33,8 +33,10 @@ struct SegmentationOptions {
   double min_person_area = 0.002;      // smallest person, fraction of the frame area
   double min_moving_fraction = 0.5;    // a median background needs the person away from home this often
   // A pixel that is foreground in at least this share of the sampled frames is one the person covers
-  // most of the time: the median there holds their ghost, not the scene.
-  double ghost_min_frequency = 0.4;
+  // so often that the median there may hold their ghost, not the scene. Under half on purpose: a ghost
+  // drawn too small leaves person-coloured median pixels (Pose2Sim cam01's shorts) outside it, where
+  // they pass for scene (cam01's 2D mean error: 9.4 % at 0.4, 6.2 % at 0.3).
+  double ghost_min_frequency = 0.3;
   int max_working_dimension_px = 1280; // larger frames are segmented downscaled, the mask scaled back
   bool refine = true;                  // grabCut refinement of the coarse mask
   int refine_max_dimension_px = 480;   // grabCut runs on a downscaled region of interest

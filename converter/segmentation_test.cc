@@ -145,6 +145,30 @@ TEST(Segmentation, APersonWhoNeverMovesIsDetectedAndTheMedianRefused) {
   EXPECT_NE(model->note.find("stays in place"), std::string::npos) << model->note;
 }
 
+TEST(Segmentation, APersonWhoStaysNearOnePlaceIsFoundWhereTheyAreNotInTheirGhost) {
+  // Swaying around x = 320 for the whole clip: the median keeps their trunk (a ghost). The clip
+  // starts with them a step to the left, mostly outside that ghost, then they come back into it
+  // (Pose2Sim cam01's case, where a ghost-shaped guess gave the wardrobe door).
+  const cv::Mat background = Background();
+  std::vector<cv::Mat> samples;
+  for (int i = 0; i < 9; ++i) samples.push_back(MakeScene(background, 260 + 15 * i, 400 + i).frame);
+  const auto model = BackgroundFromSamples(samples, {});
+  ASSERT_TRUE(model.has_value());
+  ASSERT_EQ(model->method, "temporal median") << model->note;
+  ASSERT_FALSE(model->ghost.empty()) << "the scene is meant to leave a ghost";
+  Segmenter segmenter(*model, {});
+  for (int step = 0; step <= 6; ++step) {
+    const int centre_x = 200 + 20 * step;
+    const Scene scene = MakeScene(background, centre_x, 500 + step);
+    const Silhouette silhouette = segmenter.Segment(scene.frame);
+    ASSERT_TRUE(silhouette.found) << "at x = " << centre_x;
+    // Measured 0.77-0.82, and 0.66 once fully back in the ghost, where nothing tells the low-contrast
+    // trousers from the floor. Seeding from the ghost's shape gave 0 on the first frame and 0.42-0.66 after.
+    const double iou = MaskIoU(silhouette.mask, scene.truth);
+    EXPECT_GT(iou, centre_x < 260 ? 0.72 : 0.6) << "at x = " << centre_x;
+  }
+}
+
 TEST(Segmentation, EmptySceneGivesNoSilhouetteAndTwoPeopleAreCounted) {
   const cv::Mat background = Background();
   const auto model = BackgroundFromPlate(background, {WithNoise(background, 3)}, {});
