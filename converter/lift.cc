@@ -294,13 +294,13 @@ double RigidityResidual(const std::array<glm::dvec3, kJoints>& xy, const std::ar
 }
 
 // The abdomen's sideways image speed per frame, m/s (+ = to the image's right).
-std::vector<double> TravelSpeedsMps(const Frames& f, const LiftOptions& o) {
+std::vector<double> TravelSpeedsMps(const Frames& f, double frames_per_second, const LiftOptions& o) {
   const int frames = static_cast<int>(f.xy.size());
-  const int half_window_frames = std::max(1, static_cast<int>(std::lround(o.travel_window_s * o.frames_per_second)));
+  const int half_window_frames = std::max(1, static_cast<int>(std::lround(o.travel_window_s * frames_per_second)));
   std::vector<double> speed_mps(frames, 0.0);
   for (int t = 0; t < frames; ++t) {
     const int a = std::max(0, t - half_window_frames), b = std::min(frames - 1, t + half_window_frames);
-    if (b > a) speed_mps[t] = (f.xy[b][body::kAbdomen].x - f.xy[a][body::kAbdomen].x) * o.frames_per_second / (b - a);
+    if (b > a) speed_mps[t] = (f.xy[b][body::kAbdomen].x - f.xy[a][body::kAbdomen].x) * frames_per_second / (b - a);
   }
   return speed_mps;
 }
@@ -312,7 +312,7 @@ bool LiftOptions::Check() const {
          max_sign_flip_dz_m >= 0 && min_sign_evidence >= 0 && undecided_sign_scale >= 0 &&
          undecided_sign_scale <= 1 && angle_limit_weight >= 0 && acceleration_weight >= 0 && prior_weight >= 0 && rigidity_weight >= 0 &&
          hard_flip_cost > 0 && limb_noise_margin_m >= 0 && travel_weight >= 0 && min_travel_speed_mps >= 0 &&
-         full_travel_speed_mps > min_travel_speed_mps && travel_window_s > 0 && frames_per_second > 0;
+         full_travel_speed_mps > min_travel_speed_mps && travel_window_s > 0;
 }
 
 BodyScale EstimateBodyScale(const std::vector<Pose2D>& poses, double subject_height_m, int first_frame) {
@@ -348,9 +348,12 @@ BodyScale EstimateBodyScale(const std::vector<Pose2D>& poses, double subject_hei
   return scale;
 }
 
-Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, const BodyScale& scale, Facing facing,
-                                          const LiftOptions& options) {
+Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, double frames_per_second,
+                                          const BodyScale& scale, Facing facing, const LiftOptions& options) {
   if (!options.Check()) return MakeError(ErrorKind::kUsage, "lift: invalid options");
+  if (!(frames_per_second > 0)) {
+    return MakeError(ErrorKind::kInput, fmt::format("lift: frame rate {} is not positive", frames_per_second));
+  }
   if (!(scale.pixels_per_metre > 0)) {
     return MakeError(ErrorKind::kInput, fmt::format("lift: scale {} pixels per metre is not positive",
                                                     scale.pixels_per_metre));
@@ -373,7 +376,7 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, cons
     for (int j : kTorsoBones) torso.sign[s].push_back(TorsoSign(s, j));
   }
   const auto& L = scale.bone_length_m;
-  const std::vector<double> travel_mps = TravelSpeedsMps(f, options);
+  const std::vector<double> travel_mps = TravelSpeedsMps(f, frames_per_second, options);
   for (int t = 0; t < frames; ++t) {
     const auto& dz = f.abs_dz[t];
     const double travel_strength =
@@ -473,9 +476,9 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, cons
   return result;
 }
 
-Expected<std::vector<Pose3D>> LiftSequence(const std::vector<Pose2D>& poses, const BodyScale& scale, Facing facing,
-                                           const LiftOptions& options) {
-  auto result = LiftSequenceDetailed(poses, scale, facing, options);
+Expected<std::vector<Pose3D>> LiftSequence(const std::vector<Pose2D>& poses, double frames_per_second,
+                                           const BodyScale& scale, Facing facing, const LiftOptions& options) {
+  auto result = LiftSequenceDetailed(poses, frames_per_second, scale, facing, options);
   if (!result) return std::unexpected(result.error());
   return std::move(result->poses);
 }

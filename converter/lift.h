@@ -42,7 +42,6 @@ struct LiftOptions {
   double min_travel_speed_mps = 0.25;
   double full_travel_speed_mps = 0.6;
   double travel_window_s = 0.5;       // speeds from the abdomen's image x this far either side
-  double frames_per_second = 30;      // of the poses (the pipeline sets the video's)
   bool Check() const;
 };
 
@@ -69,9 +68,10 @@ struct LiftResult {
 // All frames at once (offline): x, y from the image in metres (y up), the abdomen at z = 0 in every frame,
 // per-bone |dz| = sqrt(L^2 - d^2/s^2) (0 where d > s L) and its sign decided by joint-angle limits, torso
 // priors and temporal continuity (a second-order Viterbi per body part).
-Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, const BodyScale& scale, Facing facing,
-                                          const LiftOptions& options);
-Expected<std::vector<Pose3D>> LiftSequence(const std::vector<Pose2D>& poses, const BodyScale& scale, Facing facing,
-                                           const LiftOptions& options);
+// `frames_per_second` is the poses' frame rate (the video's), for speeds in m/s.
+Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, double frames_per_second,
+                                          const BodyScale& scale, Facing facing, const LiftOptions& options);
+Expected<std::vector<Pose3D>> LiftSequence(const std::vector<Pose2D>& poses, double frames_per_second,
+                                           const BodyScale& scale, Facing facing, const LiftOptions& options);
 
 }  // namespace vid2rig

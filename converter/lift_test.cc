@@ -19,6 +19,7 @@ namespace {
 
 constexpr double kHeight = 1.75;
 constexpr double kPixelsPerMetre = 200;
+constexpr double kFps = 30;  // of the test sequences
 const cv::Point2f kImageOrigin(320, 460);  // image point of world (0, 0)
 
 glm::quat AxisAngle(double degrees, glm::vec3 axis) {
@@ -78,7 +79,7 @@ LiftOptions ExactImage() {
 }
 
 Pose3D LiftOne(const Pose3D& truth, Facing facing = Facing::kFront) {
-  auto lifted = LiftSequence({Project(truth)}, TruthScale(), facing, ExactImage());
+  auto lifted = LiftSequence({Project(truth)}, kFps, TruthScale(), facing, ExactImage());
   EXPECT_TRUE(lifted.has_value());
   return lifted->front();
 }
@@ -120,7 +121,7 @@ TEST(Lift, AnUndecidedSignGivesNoDepthAndALimitDecidesIt) {
   };
   const Pose3D ambiguous = arm_raised(50);
   ASSERT_GT(ambiguous[body::kLeftWrist].z, 0.3f);
-  auto lifted = LiftSequence(std::vector<Pose2D>(10, Project(ambiguous)), TruthScale(), Facing::kFront, ExactImage());
+  auto lifted = LiftSequence(std::vector<Pose2D>(10, Project(ambiguous)), kFps, TruthScale(), Facing::kFront, ExactImage());
   ASSERT_TRUE(lifted.has_value());
   for (const Pose3D& pose : *lifted) {
     EXPECT_NEAR(pose[body::kLeftElbow].z, pose[body::kLeftShoulder].z, 1e-6);
@@ -129,12 +130,12 @@ TEST(Lift, AnUndecidedSignGivesNoDepthAndALimitDecidesIt) {
   // undecided_sign_scale = 1 keeps the guess (the paper's behaviour, with our sign choice).
   LiftOptions guess = ExactImage();
   guess.undecided_sign_scale = 1;
-  auto guessed = LiftSequence(std::vector<Pose2D>(10, Project(ambiguous)), TruthScale(), Facing::kFront, guess);
+  auto guessed = LiftSequence(std::vector<Pose2D>(10, Project(ambiguous)), kFps, TruthScale(), Facing::kFront, guess);
   ASSERT_TRUE(guessed.has_value());
   EXPECT_GT(std::abs(guessed->front()[body::kLeftElbow].z - guessed->front()[body::kLeftShoulder].z), 0.15f);
 
   const Pose3D decided_truth = arm_raised(80);
-  auto decided = LiftSequence(std::vector<Pose2D>(10, Project(decided_truth)), TruthScale(), Facing::kFront, ExactImage());
+  auto decided = LiftSequence(std::vector<Pose2D>(10, Project(decided_truth)), kFps, TruthScale(), Facing::kFront, ExactImage());
   ASSERT_TRUE(decided.has_value());
   for (int j : {body::kLeftElbow, body::kLeftWrist}) {
     EXPECT_NEAR(decided->front()[j].z, TruthRelative(decided_truth, j).z, 1e-3) << j;
@@ -157,7 +158,7 @@ TEST(Lift, BoneLongerThanItsLengthGivesZeroDepthAndAFlag) {
   const Pose3D truth = RestPose();
   BodyScale scale = TruthScale();
   scale.bone_length_m[body::kLeftWrist] *= 0.95;  // the image forearm is now 5 % too long
-  auto result = LiftSequenceDetailed({Project(truth)}, scale, Facing::kFront, {});
+  auto result = LiftSequenceDetailed({Project(truth)}, kFps, scale, Facing::kFront, {});
   ASSERT_TRUE(result.has_value());
   EXPECT_TRUE(result->clamped[0][body::kLeftWrist]);
   EXPECT_FALSE(result->clamped[0][body::kRightWrist]);
@@ -167,10 +168,13 @@ TEST(Lift, BoneLongerThanItsLengthGivesZeroDepthAndAFlag) {
   EXPECT_NEAR(lifted[body::kLeftWrist].z, lifted[body::kLeftElbow].z, 1e-6);
 }
 
-TEST(Lift, RejectsABadScale) {
+TEST(Lift, RejectsABadScaleOrFrameRate) {
   BodyScale scale = TruthScale();
   scale.pixels_per_metre = 0;
-  EXPECT_FALSE(LiftSequence({Project(RestPose())}, scale, Facing::kFront, {}).has_value());
+  EXPECT_FALSE(LiftSequence({Project(RestPose())}, kFps, scale, Facing::kFront, {}).has_value());
+  const auto no_rate = LiftSequence({Project(RestPose())}, 0, TruthScale(), Facing::kFront, {});
+  ASSERT_FALSE(no_rate.has_value());
+  EXPECT_NE(no_rate.error().message.find("frame rate"), std::string::npos) << no_rate.error().message;
 }
 
 // A straight-ish left arm swinging forward and back through the image plane (walking), while the right
@@ -198,7 +202,7 @@ TEST(Lift, SignsFollowASwingThroughTheImagePlaneAndIgnoreNoiseNearIt) {
   // As in the pipeline: 2D trajectories are smoothed before the lift, since |dz| amplifies noise near d = L.
   SmoothPoses2D(&image, 30, {});
   const LiftOptions options = ExactImage();
-  auto result = LiftSequenceDetailed(image, TruthScale(), Facing::kFront, options);
+  auto result = LiftSequenceDetailed(image, kFps, TruthScale(), Facing::kFront, options);
   ASSERT_TRUE(result.has_value());
   int checked = 0, wrong = 0;
   for (size_t f = 0; f < truth.size(); ++f) {
@@ -254,7 +258,7 @@ TEST(Lift, TrackingNoiseNearTheImagePlaneGivesNoFalseDepth) {
     image.push_back(Project(drifted));
   }
   const auto worst_false_dz = [&](const LiftOptions& options, double* forearm_dz) {
-    auto result = LiftSequenceDetailed(image, TruthScale(), Facing::kFront, options);
+    auto result = LiftSequenceDetailed(image, kFps, TruthScale(), Facing::kFront, options);
     EXPECT_TRUE(result.has_value());
     double worst = 0;
     *forearm_dz = 1e9;
@@ -286,13 +290,13 @@ TEST(Lift, DirectionOfTravelTurnsTheShouldersAndHips) {
       Pose3D pose = RestPose();
       // Turned to face +x when travelling right: yaw +60 degrees about y (forward +z -> +x).
       const glm::quat turn = AxisAngle(direction * 60, {0, 1, 0});
-      for (glm::vec3& p : pose) p = turn * p + glm::vec3(direction * 0.04f * f, 0, 0);  // 1.2 m/s at 30 fps
+      for (glm::vec3& p : pose) p = turn * p + glm::vec3(direction * 0.04f * f, 0, 0);  // 1.2 m/s at kFps
       truth.push_back(pose);
       image.push_back(Project(pose));
     }
     BodyScale scale = TruthScale();
     scale.origin_u_px = image[0].joint_in_image_px[body::kAbdomen].x;
-    auto lifted = LiftSequence(image, scale, Facing::kFront, ExactImage());
+    auto lifted = LiftSequence(image, kFps, scale, Facing::kFront, ExactImage());
     ASSERT_TRUE(lifted.has_value());
     for (size_t f = 0; f < truth.size(); ++f) {
       for (int j : {body::kLeftShoulder, body::kRightShoulder, body::kLeftHip, body::kRightHip}) {
@@ -305,7 +309,7 @@ TEST(Lift, DirectionOfTravelTurnsTheShouldersAndHips) {
     // Without the cue the turn is a coin toss, so it gets no depth.
     LiftOptions no_cue = ExactImage();
     no_cue.travel_weight = 0;
-    auto blind = LiftSequence(image, scale, Facing::kFront, no_cue);
+    auto blind = LiftSequence(image, kFps, scale, Facing::kFront, no_cue);
     ASSERT_TRUE(blind.has_value());
     for (const Pose3D& pose : *blind) {
       for (int j : {body::kLeftShoulder, body::kRightShoulder, body::kLeftHip, body::kRightHip}) {
@@ -370,10 +374,11 @@ TEST(Lift, SharedClipsFromTruth2D) {
     }
     const BodyScale scale = EstimateBodyScale(image, truth["subject_height_m"].get<double>(), 0);
     const LiftOptions options = ExactImage();
-    auto lifted = LiftSequence(image, scale, Facing::kFront, options);
+    const double fps = truth.value("fps", kFps);
+    auto lifted = LiftSequence(image, fps, scale, Facing::kFront, options);
     ASSERT_TRUE(lifted.has_value());
     // Also the sign-blind baseline (the paper's |dz|) to show what the sign rules buy.
-    auto detailed = LiftSequenceDetailed(image, scale, Facing::kFront, options);
+    auto detailed = LiftSequenceDetailed(image, fps, scale, Facing::kFront, options);
     double pa = 0, z_error = 0, mpjpe = 0, pa_flat = 0, pa_unsigned = 0;
     for (size_t f = 0; f < world.size(); ++f) {
       pa += ProcrustesError((*lifted)[f], world[f]) / world.size();

@@ -235,9 +235,7 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
   const double fps = options.video.fps_override > 0 ? options.video.fps_override : source->fps();
   SmoothPoses2D(&poses, fps, options.smoothing);
   const BodyScale scale = EstimateBodyScale(poses, options.subject_height_m, *first_frame);
-  LiftOptions lift_options = options.lift;
-  lift_options.frames_per_second = fps;
-  Expected<std::vector<Pose3D>> lifted = LiftSequence(poses, scale, report->facing, lift_options);
+  Expected<std::vector<Pose3D>> lifted = LiftSequence(poses, fps, scale, report->facing, options.lift);
   if (!lifted) return std::unexpected(lifted.error());
 
   Take take;
