@@ -79,6 +79,7 @@ Expected<Take> ReadVideo(const ConvertOptions& options) {
   video.video.fps_override = options.fps;
   video.video.max_frames = options.max_frames;
   video.video.max_dimension_px = options.max_dimension_px;
+  video.video.live = options.live;
   if (options.smoothing == "none") video.smoothing.method = SmoothingMethod::kNone;
   if (options.smoothing == "oneeuro") video.smoothing.method = SmoothingMethod::kOneEuro;
   if (options.smoothing == "butterworth") video.smoothing.method = SmoothingMethod::kButterworth;
@@ -170,6 +171,8 @@ void AddConvertCommand(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   cmd->add_option("--max-size", convert->max_dimension_px, "Video: the largest frame width or height accepted, pixels")
       ->capture_default_str();
+  cmd->add_flag("--live", convert->live,
+                "Video: read the input once, as it comes (a network stream or a pipe; camera:N always is)");
   cmd->add_option("--smooth", convert->smoothing,
                   "Video: joint-track smoothing: butterworth (zero-lag, offline), oneeuro (streaming) or none")
       ->check(CLI::IsMember({"butterworth", "oneeuro", "none"}))

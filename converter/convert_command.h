@@ -25,6 +25,7 @@ struct ConvertOptions {
   std::string smoothing = "butterworth";  // video: butterworth | oneeuro | none
   int64_t max_frames = 1'000'000;    // video: refuse to read more frames than this
   int max_dimension_px = 8192;       // video: refuse frames wider or taller than this
+  bool live = false;                 // video: read the input once, as a stream (camera:N always is)
 
   Status Check() const;
 };

@@ -1,7 +1,9 @@
 // converter/first_frame_joints.h — the 16 joints of an upright person from their silhouette alone.
 //
 // The paper's method (H from the silhouette's extent, a centre line, joints at anthropometric heights,
-// limb positions from the contour's crossings with horizontal lines) with the corrected constants of
+// limb positions from the outline's crossings with horizontal lines, read as the filled mask's row runs:
+// the exact boundary, with no polyline tolerance to choose; contour.h has the paper's chain code and
+// polyline) with the corrected constants of
 // skeleton/anthropometry.h, and three extensions that the paper's fixed heights get wrong:
 //   - arms anywhere from hanging (~10 deg) to a T-pose (90 deg): each arm is followed from the shoulder
 //     along the outermost direction that stays inside the silhouette for most of an arm's length;

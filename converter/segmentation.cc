@@ -335,8 +335,8 @@ Expected<BackgroundModel> BackgroundFromSamples(const std::vector<cv::Mat>& samp
   if (!ghost.empty()) {
     model.ghost = ghost;
     model.note = fmt::format("the person stays near one place: the temporal median holds their ghost over {:.0f} % "
-                             "of a silhouette's area; segmenting there with a people detector + grabCut; pass "
-                             "--background PLATE.png for a better result",
+                             "of a silhouette's area; segmenting there from the median's colours and the scene "
+                             "around it (grabCut); pass --background PLATE.png for a better result",
                              100.0 * ghost_share);
   }
   if (moving_fraction < options.min_moving_fraction) {
@@ -494,7 +494,8 @@ bool Segmenter::State::Detect(const cv::Mat& frame_bgr, const cv::Mat& evidence,
 }
 
 // Outside the ghost the colour distance decides as with a plate. Inside it the person is looked for
-// where they were in the previous frame (or where the people detector puts them), and grabCut's colour
+// where they were in the previous frame (or where the people detector puts them, or else where the frame
+// matches the person-coloured median and where the scene next to the ghost differs), and grabCut's colour
 // models, learned from the sure person and sure scene around, label the ghost's pixels.
 cv::Mat Segmenter::State::SegmentAroundGhost(const cv::Mat& frame_bgr, int* people) {
   const SegmentationOptions& o = options;

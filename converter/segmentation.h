@@ -2,8 +2,11 @@
 //
 // Methods (Silhouette::method and BackgroundModel::method say which one ran):
 //   "plate"            a clean background plate given by the user;
-//   "temporal median"  per-pixel median of frames sampled across the clip (deterministic, offline);
-//   "mog2"             OpenCV's adaptive mixture model, for a live camera;
+//   "temporal median"  per-pixel median of frames sampled across the clip (deterministic, offline); where
+//                      the person stays near one place the median holds their ghost, and there the person
+//                      is what matches the median and what differs from the known scene next to it
+//                      (grabCut decides the rest, seeded by the previous frame's mask or a HOG box);
+//   "mog2"             OpenCV's adaptive mixture model, for a live input;
 //   "none"             no usable background (the person never leaves their place): HOG people
 //                      detector box -> cv::grabCut, then the previous frame's mask seeds the next.
 // Subtraction uses a colour distance in units of the measured sensor noise, hysteresis (strong seeds

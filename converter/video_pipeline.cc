@@ -88,37 +88,52 @@ void ReportLostRanges(const std::vector<bool>& lost, VideoConvertReport* report)
   }
 }
 
-// Scans the clip for the first usable frame: returns its index, or the best-scoring frame when none is
-// usable. kNoPerson when no frame holds a person.
+// The search for the first usable frame: the first frame that passes, else the best-scoring one, and why
+// the frames before it did not pass.
+struct FirstFrameSearch {
+  int best = -1;
+  double best_score = -1;
+  std::string first_reason;
+  // True when frame `index` is usable.
+  bool Consider(int index, const Silhouette& silhouette, const FirstFrameOptions& options) {
+    if (!silhouette.found) {
+      if (first_reason.empty()) first_reason = fmt::format("frame {}: no person", index);
+      return false;
+    }
+    const FrameUsability usability = AssessFirstFrame(silhouette.mask, options);
+    if (usability.usable) return true;
+    if (first_reason.empty()) first_reason = fmt::format("frame {}: {}", index, usability.reason);
+    if (usability.score > best_score) best_score = usability.score, best = index;
+    return false;
+  }
+  Error NoPerson(int frames, const BackgroundModel& model) const {
+    return Error{ErrorKind::kNoPerson, fmt::format("no person in view in the first {} frames (segmentation: {}); "
+                                                   "check the clip, or give a clean plate with --background",
+                                                   frames, model.method)};
+  }
+  void WarnNoneUsable(int used, VideoConvertReport* report) const {
+    report->first_frame_reason = first_reason;
+    report->warnings.push_back(fmt::format("no upright, symmetric, whole-body frame found ({}); using frame {}",
+                                           first_reason, used));
+  }
+};
+
+// Scans a clip (not a live stream: it is opened again) for the first usable frame: returns its index, or the
+// best-scoring frame when none is usable. kNoPerson when no frame holds a person.
 Expected<int> FindFirstFrame(const VideoConvertOptions& options, const BackgroundModel& model,
                              VideoConvertReport* report) {
   Expected<VideoSource> source = VideoSource::Open(options.input, options.video);
   if (!source) return std::unexpected(source.error());
   Segmenter segmenter(model, options.segmentation);
+  FirstFrameSearch search;
   cv::Mat frame;
-  int best = -1, index = 0;
-  double best_score = -1;
-  std::string first_reason;
+  int index = 0;
   for (; index < options.first_frame_search && source->Read(&frame); ++index) {
-    const Silhouette silhouette = segmenter.Segment(frame);
-    if (!silhouette.found) {
-      if (first_reason.empty()) first_reason = fmt::format("frame {}: no person", index);
-      continue;
-    }
-    const FrameUsability usability = AssessFirstFrame(silhouette.mask, options.first_frame);
-    if (usability.usable) return index;
-    if (first_reason.empty()) first_reason = fmt::format("frame {}: {}", index, usability.reason);
-    if (usability.score > best_score) best_score = usability.score, best = index;
+    if (search.Consider(index, segmenter.Segment(frame), options.first_frame)) return index;
   }
-  report->first_frame_reason = first_reason;
-  if (best < 0) {
-    return MakeError(ErrorKind::kNoPerson, fmt::format("no person in view in the first {} frames (segmentation: {}); "
-                                                       "check the clip, or give a clean plate with --background",
-                                                       index, model.method));
-  }
-  report->warnings.push_back(fmt::format("no upright, symmetric, whole-body frame found ({}); using frame {}",
-                                         first_reason, best));
-  return best;
+  if (search.best < 0) return std::unexpected(search.NoPerson(index, model));
+  search.WarnNoneUsable(search.best, report);
+  return search.best;
 }
 
 }  // namespace
@@ -151,9 +166,15 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
   report->segmentation_method = model->method;
   report->background_note = model->note;
 
-  Expected<int> first_frame = FindFirstFrame(options, *model, report);
-  if (!first_frame) return std::unexpected(first_frame.error());
-  report->first_frame = *first_frame;
+  // A clip is scanned ahead for its first usable frame. A live stream can be read only once: its first
+  // usable frame is taken as it comes, and when none comes within the search, the last frame searched.
+  int first_frame = -1;
+  if (!source->live()) {
+    Expected<int> found = FindFirstFrame(options, *model, report);
+    if (!found) return std::unexpected(found.error());
+    first_frame = *found;
+  }
+  FirstFrameSearch live_search;
 
   // One streaming pass: buffer the frames before the first one, place the joints, track forward.
   Segmenter segmenter(*model, options.segmentation);
@@ -170,12 +191,22 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
     lost.push_back(!silhouette.found);
     const cv::Mat gray = Gray(frame);
     const cv::Mat mask = silhouette.found ? silhouette.mask : cv::Mat();
-    if (index < *first_frame) {
+    if (first_frame < 0) {
+      if (live_search.Consider(index, silhouette, options.first_frame)) {
+        first_frame = index;
+      } else if (index + 1 >= options.first_frame_search) {
+        if (live_search.best < 0) return std::unexpected(live_search.NoPerson(index + 1, *model));
+        // Out of usable frames: the next one with the person in view.
+        if (silhouette.found) live_search.WarnNoneUsable(index, report), first_frame = index;
+      }
+    }
+    if (first_frame < 0 || index < first_frame) {
       before.push_back(Compress(gray, mask));
       poses.emplace_back();
       continue;
     }
-    if (index == *first_frame) {
+    if (index == first_frame) {
+      report->first_frame = first_frame;
       if (!silhouette.found) return MakeError(ErrorKind::kNoPerson, fmt::format("frame {}: person lost", index));
       Facing facing = ParseFacing(options.facing);
       Expected<Pose2D> pose = LocateFirstFrameJoints(silhouette.mask, facing, options.first_frame);
@@ -202,6 +233,11 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
       continue;
     }
     poses.push_back(tracker->Track(gray, mask));
+  }
+  if (first_frame < 0) {  // a live stream that ended before its first frame was found
+    if (live_search.best < 0) return std::unexpected(live_search.NoPerson(static_cast<int>(poses.size()), *model));
+    return MakeError(ErrorKind::kNoPerson, fmt::format("{}: the stream ended before an upright, symmetric, "
+                                                       "whole-body frame ({})", options.input, live_search.first_reason));
   }
   if (source->over_limit()) {
     return MakeError(ErrorKind::kInput, fmt::format("{}: the clip is longer than the limit of {} frames (raise "
@@ -234,7 +270,7 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
 
   const double fps = options.video.fps_override > 0 ? options.video.fps_override : source->fps();
   SmoothPoses2D(&poses, fps, options.smoothing);
-  const BodyScale scale = EstimateBodyScale(poses, options.subject_height_m, *first_frame);
+  const BodyScale scale = EstimateBodyScale(poses, options.subject_height_m, first_frame);
   Expected<std::vector<Pose3D>> lifted = LiftSequence(poses, fps, scale, report->facing, options.lift);
   if (!lifted) return std::unexpected(lifted.error());
 

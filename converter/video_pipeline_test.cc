@@ -92,11 +92,12 @@ class VideoPipeline : public ::testing::Test {
  protected:
   // `edit` may change the rendered frames on disk before the conversion.
   void Convert(const SynthOptions& synth, int frames, const std::function<void(const RenderedClip&)>& edit = {},
-               const LiftOptions& lift = {}) {
+               const LiftOptions& lift = {}, bool live = false) {
     clip_ = Render(MarchingTake(frames), synth, folder_.path());
     if (edit) edit(clip_);
     VideoConvertOptions options;
     options.lift = lift;
+    options.video.live = live;
     options.input = clip_.frames_pattern;
     options.facing = "front";
     options.background_path = clip_.plate_path;
@@ -209,6 +210,38 @@ TEST_F(VideoPipeline, PersonLostMidClipIsHeldWarnedAndReacquired) {
     }
   }
   EXPECT_LT(error_px / count / std::max(synth.width_px, synth.height_px) * 100, 4.0);
+}
+
+// A live stream is read once: no background sampled ahead, no scan for the first frame through a second
+// reader (a camera opened twice gives two different streams). Its first usable frame is found as the frames
+// come, and the frames before it are tracked backward as for a file.
+TEST_F(VideoPipeline, LiveStreamFindsItsFirstFrameInOnePass) {
+  SynthOptions synth;
+  synth.width_px = 480;
+  synth.height_px = 360;
+  constexpr int kHidden = 6;  // the person walks in on frame 6
+  const auto hide_start = [&](const RenderedClip& clip) {
+    const cv::Mat plate = cv::imread(clip.plate_path);
+    for (int f = 0; f < kHidden; ++f) cv::imwrite(fmt::format(fmt::runtime(
+        std::filesystem::path(clip.frames_pattern).parent_path().string() + "/{:04d}.png"), f), plate);
+  };
+  Convert(synth, 40, hide_start, {}, /*live=*/true);
+  const int frames = static_cast<int>(clip_.truth.joints_in_image_px.size());
+  EXPECT_EQ(report_.first_frame, kHidden);
+  EXPECT_EQ(report_.frames, frames);
+  EXPECT_EQ(take_.animation.frame_count, frames);
+  EXPECT_EQ(report_.segmentation_method, "plate");
+  // Nothing was sampled ahead to calibrate the plate's noise.
+  EXPECT_NE(report_.background_note.find("no frames to calibrate"), std::string::npos) << report_.background_note;
+  double error_px = 0;
+  int count = 0;
+  for (int f = kHidden; f < frames; ++f) {
+    for (int j : kTrackedJoints) {
+      error_px += cv::norm(cv::Point2d(report_.poses_2d[f].joint_in_image_px[j]) - clip_.truth.joints_in_image_px[f][j]);
+      ++count;
+    }
+  }
+  EXPECT_LT(error_px / count / std::max(synth.width_px, synth.height_px) * 100, 2.0);
 }
 
 TEST(VideoPipelineErrors, RefusesMissingAndTooShortInput) {

@@ -123,7 +123,7 @@ int VideoSource::width() const { return state_->width; }
 int VideoSource::height() const { return state_->height; }
 double VideoSource::fps() const { return state_->fps; }
 int64_t VideoSource::frame_count() const { return state_->frame_count; }
-bool VideoSource::live() const { return state_->kind == VideoKind::kCamera; }
+bool VideoSource::live() const { return state_->kind == VideoKind::kCamera || state_->options.live; }
 const std::string& VideoSource::uri() const { return state_->uri; }
 bool VideoSource::truncated() const { return state_->truncated; }
 int64_t VideoSource::frames_read() const { return state_->frames_read; }

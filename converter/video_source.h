@@ -16,6 +16,9 @@ struct VideoSourceOptions {
   double fps_override = 0;        // > 0 replaces the container's frame rate
   int max_dimension_px = 8192;    // refuse larger frames (a corrupt header, or not a video)
   int64_t max_frames = 1'000'000; // refuse longer clips: Open() when the container says so, else over_limit()
+  // Read the input once, as it comes (a network stream, a pipe): no sampling ahead and no second pass.
+  // A camera:N is always live.
+  bool live = false;
   bool Check() const { return fps_override >= 0 && max_dimension_px > 0 && max_frames > 0; }
 };
 
