@@ -79,7 +79,9 @@ HeadColours MeasureHeadColours(const cv::Mat& head_bgr) {
       // Skin box of Chai & Ngan (1999), with a floor on brightness so dark hair is not skin.
       if (luma > 60 && cr >= 135 && cr <= 180 && cb >= 85 && cb <= 135) {
         ++skin;
-      } else if (luma < 90) {
+      } else if (luma < 90 && cb <= 136 && cr >= 120) {
+        // Hair is dark and neutral or warm (black, brown); a dark saturated colour is a cap or a hood and
+        // says nothing about facing (Pose2Sim cam01's blue cap read as the back of a head).
         ++hair;
       }
     }

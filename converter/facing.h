@@ -2,8 +2,8 @@
 //
 // Cues, strongest first, all in the head region around the first frame's head and neck joints:
 //   1. a frontal face found by OpenCV's Haar cascade (needs a real, unpixelated face);
-//   2. the share of skin-coloured pixels (YCrCb box) against dark hair: a face shows skin in the middle
-//      of the head, the back of a head shows hair.
+//   2. the share of skin-coloured pixels (YCrCb box) against dark hair (neutral or warm chroma: not a
+//      coloured cap): a face shows skin in the middle of the head, the back of a head shows hair.
 // Evidence too weak for either gives kFront with decided = false, and the caller says so.
 #pragma once
 

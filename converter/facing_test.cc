@@ -52,6 +52,19 @@ TEST(DetectFacing, SkinCueDecidesFrontAndHairDecidesBack) {
   EXPECT_TRUE(back.decided) << back.cue;
 }
 
+// A dark blue swimming cap (Pose2Sim's subject wears one) is neither skin nor hair: seen from behind or with
+// the face below the head's core, it must not read as the back of a head.
+TEST(DetectFacing, ADarkColouredCapIsNotHair) {
+  cv::Mat frame(400, 400, CV_8UC3, cv::Scalar(200, 200, 200));
+  cv::circle(frame, {200, 150}, 30, cv::Scalar(120, 70, 10), cv::FILLED);  // BGR: dark blue
+  EXPECT_LT(MeasureHeadColours(frame(HeadRegion(HeadPose(), frame.size()))).hair, 0.05);
+  FacingOptions options;
+  options.use_face_detector = false;
+  const FacingEvidence evidence = DetectFacing(frame, HeadPose(), options);
+  EXPECT_FALSE(evidence.decided) << evidence.cue;
+  EXPECT_EQ(evidence.facing, Facing::kFront);
+}
+
 TEST(DetectFacing, BlankHeadRegionIsUndecidedFront) {
   // A synthetic figure with a plain grey head: no face, no skin, no hair.
   const cv::Mat frame(400, 400, CV_8UC3, cv::Scalar(128, 128, 128));
