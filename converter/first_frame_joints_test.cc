@@ -260,8 +260,10 @@ TEST(FirstFrameJointsOnSharedClips, WorstTrackedJointWithinThreePercent) {
 
 // The real Pose2Sim balancing clips against the projected .trc markers (tests/bench/pose2sim_truth.py
 // writes the truth; the test makes it when /usr/bin/python3 is there). Reports the first frame's worst
-// joint; the requirement is only that a person is found and placed.
-TEST(FirstFrameJointsOnPose2Sim, ReportsWorstJoint) {
+// joint, and bounds it: neither clip has an upright, symmetric frame 0 (cam03 stands on one leg, cam01
+// leans), so the bound is loose, but a segmentation that loses the person fails it (cam01's ghost once
+// gave the wardrobe door: 22.6 %; measured 7.6 % on cam03 and 6.4 % on cam01).
+TEST(FirstFrameJointsOnPose2Sim, WorstJointWithinTenPercent) {
   const std::filesystem::path dir = std::filesystem::path(VID2RIG_SHARED_DIR) / "data" / "video" / "pose2sim-balancing";
   if (!std::filesystem::exists(dir)) GTEST_SKIP() << "../shared absent: " << dir;
   struct Clip { const char* name; const char* calibration_name; Facing facing; bool plate; };
@@ -301,6 +303,7 @@ TEST(FirstFrameJointsOnPose2Sim, ReportsWorstJoint) {
     }
     std::printf("[ pose2sim    ] %s frame 0 background %-16s usable %d (%s) worst joint %-15s %.2f %% of max(w, h)\n",
                 clip.name, model->method.c_str(), usability.usable, usability.reason.c_str(), worst_joint.c_str(), 100 * worst);
+    EXPECT_LT(100 * worst, 10.0) << worst_joint;
   }
 }
 
