@@ -120,11 +120,18 @@ cv::Mat RunGrabCut(const cv::Mat& frame_bgr, const cv::Mat& seed_labels, const c
   const bool has_bg = cv::countNonZero((labels == cv::GC_BGD) | (labels == cv::GC_PR_BGD)) > 0;
   if (!has_fg || !has_bg) return {};
   cv::Mat bgd_model, fgd_model;
+  // grabCut seeds its colour models' k-means from OpenCV's global random state: fix it for the call (and
+  // put it back), so that a frame's mask does not depend on what ran before it.
+  const uint64 saved_state = cv::theRNG().state;
+  cv::theRNG().state = 0x9e3779b97f4a7c15ULL;
+  bool ok = true;
   try {  // grabCut throws on degenerate colour models; a refinement that fails keeps the coarse mask
     cv::grabCut(image, labels, cv::Rect(), bgd_model, fgd_model, iterations, cv::GC_INIT_WITH_MASK);
   } catch (const cv::Exception&) {
-    return {};
+    ok = false;
   }
+  cv::theRNG().state = saved_state;
+  if (!ok) return {};
   cv::Mat fg = ((labels == cv::GC_FGD) | (labels == cv::GC_PR_FGD));
   if (scale < 1) cv::resize(fg, fg, roi.size(), 0, 0, cv::INTER_NEAREST);
   cv::Mat full = cv::Mat::zeros(frame_bgr.size(), CV_8U);
@@ -493,21 +500,25 @@ bool Segmenter::State::Detect(const cv::Mat& frame_bgr, const cv::Mat& evidence,
   return BestBox(boxes, evidence, box);
 }
 
-// Outside the ghost the colour distance decides as with a plate. Inside it the person is looked for
-// where they were in the previous frame (or where the people detector puts them, or else where the frame
-// matches the person-coloured median and where the scene next to the ghost differs), and grabCut's colour
-// models, learned from the sure person and sure scene around, label the ghost's pixels.
+// Outside the ghost the background is known: the noise-calibrated distance finds the person's limbs there
+// (strong blobs, and weak ones attached to the person, whose trunk may be hidden in the ghost), and
+// grabCut may add to them but not remove them. Inside it the person is looked for where they were in the
+// previous frame (or where the people detector puts them, or else where the frame matches the median
+// where it shows the person, and where the scene next to the ghost differs), and grabCut's colour models,
+// learned from the sure person and sure scene around, label the ghost's pixels.
 cv::Mat Segmenter::State::SegmentAroundGhost(const cv::Mat& frame_bgr, int* people) {
   const SegmentationOptions& o = options;
   const cv::Mat& ghost = working.ghost;
   const int r = MorphologyRadius(frame_bgr.size());
   cv::Mat distance = NoiseDistance(frame_bgr, working, o);
-  // The median shows the person inside the ghost (the model dilated it by 2r: undo that), so a ghost
-  // pixel that matches the median most likely shows the person now too; one that differs shows either
-  // the scene the person uncovered or another part of them, and is left to grabCut.
-  cv::Mat core_ghost;
-  cv::erode(ghost, core_ghost, Disk(2 * r));
-  cv::Mat as_median = core_ghost & (distance < o.weak_threshold);
+  // The median holds the person in the ghost (the model dilated it by 2r; eroding by 2r takes about that
+  // back), so a ghost pixel that matches the median most likely shows the person now too; one that differs
+  // shows the scene the person uncovered or another part of them, and is left to grabCut. At the ghost's
+  // rim the median may be scene; grabCut's colour models decide there. (Only the pixels covered in more than
+  // half the samples, where the median surely shows the person: Pose2Sim cam01's 2D mean error 6.0 -> 10 %.)
+  cv::Mat as_median;
+  cv::erode(ghost, as_median, Disk(2 * r));
+  as_median &= distance < o.weak_threshold;
   cv::morphologyEx(as_median, as_median, cv::MORPH_OPEN, Disk(r));
   distance.setTo(0, ghost);
   cv::Mat weak = distance > o.weak_threshold;
@@ -520,6 +531,9 @@ cv::Mat Segmenter::State::SegmentAroundGhost(const cv::Mat& frame_bgr, int* peop
     const int reach = std::max(2, static_cast<int>(0.06 * box.height));
     cv::dilate(previous_mask, region, Disk(reach));
     cv::erode(previous_mask, sure, Disk(reach));
+    // Surely the person only inside the ghost, or where the scene differs strongly: else a faint scene
+    // change the mask once took (a floor patch by the feet) would hold itself for good.
+    sure &= ghost | (distance > o.strong_threshold);
     *people = previous_people;
   } else {
     // The person is where the ghost is (someone standing still elsewhere is part of the median).
@@ -543,8 +557,8 @@ cv::Mat Segmenter::State::SegmentAroundGhost(const cv::Mat& frame_bgr, int* peop
   region |= as_median;
   // Scene pixels the person's limbs reach out into, connected to what is surely or most likely the
   // person. Weak ones count too: the trunk that would seed them with a plate is hidden in the ghost.
+  // Not the previous mask itself: a weak blob it once took would anchor itself frame after frame.
   cv::Mat anchor = (region & (ghost | outside)) | sure;
-  if (!previous_mask.empty()) anchor |= previous_mask;
   cv::dilate(anchor, anchor, Disk(r));
   const cv::Mat limbs = BlobsTouching(weak, anchor);
   cv::Mat labels(frame_bgr.size(), CV_8U, cv::Scalar(cv::GC_BGD));

@@ -58,9 +58,9 @@ struct BackgroundModel {
   cv::Mat background_bgr;  // CV_8UC3; empty for "mog2" and "none"
   cv::Mat noise_sigma;     // CV_32FC3, per pixel and channel, of the blurred frame minus the background
   std::string method;      // "plate" | "temporal median" | "mog2" | "none"
-  // "temporal median" only, CV_8U 0/255 or empty: where the person stayed so long that the median shows
-  // them (their ghost). There the background is unknown: the people detector, the previous frame's mask
-  // and grabCut's colour models decide instead of the colour distance.
+  // "temporal median" only, CV_8U 0/255 or empty: where the person stayed so long that the median may show
+  // them (their ghost, dilated). There the background is unknown: the previous frame's mask (or a people
+  // detector box, or else where the frame matches the median) and grabCut's colour models decide.
   cv::Mat ghost;
   std::string note;        // why a method was chosen or what to watch for; empty when all is well
 };

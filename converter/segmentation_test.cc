@@ -162,10 +162,11 @@ TEST(Segmentation, APersonWhoStaysNearOnePlaceIsFoundWhereTheyAreNotInTheirGhost
     const Scene scene = MakeScene(background, centre_x, 500 + step);
     const Silhouette silhouette = segmenter.Segment(scene.frame);
     ASSERT_TRUE(silhouette.found) << "at x = " << centre_x;
-    // Measured 0.77-0.82, and 0.66 once fully back in the ghost, where nothing tells the low-contrast
-    // trousers from the floor. Seeding from the ghost's shape gave 0 on the first frame and 0.42-0.66 after.
+    // Measured 0.92, 0.88, then 0.69-0.82, and 0.66 once fully back in the ghost, where nothing tells the
+    // low-contrast trousers from the floor. Seeding from the ghost's shape gave 0 on the first frame, then
+    // 0.42-0.66. (grabCut is deterministic: RunGrabCut fixes OpenCV's random state for the call.)
     const double iou = MaskIoU(silhouette.mask, scene.truth);
-    EXPECT_GT(iou, centre_x < 260 ? 0.72 : 0.6) << "at x = " << centre_x;
+    EXPECT_GT(iou, centre_x < 240 ? 0.8 : 0.6) << "at x = " << centre_x;
   }
 }
 
