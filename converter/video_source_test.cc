@@ -137,13 +137,14 @@ TEST(VideoSource, MissingOrUndecodableFilesAreInputErrors) {
   fs::remove_all(dir);
 }
 
-// The shared clips: H.264 landscape, and the portrait Pose2Sim clips (one VP9).
+// The shared clips: H.264 landscape, the portrait H.264 Pose2Sim clips, and the VP9 outdoor clip.
 TEST(VideoSource, OpensTheSharedClips) {
   const fs::path data = fs::path(VID2RIG_SHARED_DIR) / "data";
   if (!fs::exists(data)) GTEST_SKIP() << "../shared absent: " << data;
   for (const auto& [clip, width, height] : {std::tuple{"synthetic/dribble.mp4", 640, 480},
                                             std::tuple{"video/pose2sim-balancing/cam01.mp4", 1080, 1920},
-                                            std::tuple{"video/pose2sim-balancing/cam03.mp4", 1088, 1920}}) {
+                                            std::tuple{"video/pose2sim-balancing/cam03.mp4", 1088, 1920},
+                                            std::tuple{"video/two-people-outdoor.mp4", 1768, 994}}) {
     SCOPED_TRACE(clip);
     auto video = VideoSource::Open((data / clip).string(), {});
     ASSERT_TRUE(video.has_value()) << video.error().message;
