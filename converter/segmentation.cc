@@ -514,8 +514,9 @@ cv::Mat Segmenter::State::SegmentAroundGhost(const cv::Mat& frame_bgr, int* peop
   // The median holds the person in the ghost (the model dilated it by 2r; eroding by 2r takes about that
   // back), so a ghost pixel that matches the median most likely shows the person now too; one that differs
   // shows the scene the person uncovered or another part of them, and is left to grabCut. At the ghost's
-  // rim the median may be scene; grabCut's colour models decide there. (Only the pixels covered in more than
-  // half the samples, where the median surely shows the person: Pose2Sim cam01's 2D mean error 6.0 -> 10 %.)
+  // rim the median may be scene; grabCut's colour models decide there. (Tried: only the pixels covered in
+  // more than half the samples, where the median surely shows the person; Pose2Sim cam01's 2D mean error
+  // went 6.0 -> 10 %.)
   cv::Mat as_median;
   cv::erode(ghost, as_median, Disk(2 * r));
   as_median &= distance < o.weak_threshold;

@@ -38,7 +38,8 @@ struct SegmentationOptions {
   // A pixel that is foreground in at least this share of the sampled frames is one the person covers
   // so often that the median there may hold their ghost, not the scene. Under half on purpose: a ghost
   // drawn too small leaves person-coloured median pixels (Pose2Sim cam01's shorts) outside it, where
-  // they pass for scene (cam01's 2D mean error: 9.4 % at 0.4, 6.2 % at 0.3).
+  // they pass for scene (cam01's 2D mean error when this was chosen, before the ghost path's review
+  // fixes: 9.4 % at 0.4, 6.2 % at 0.3; 6.0 % now).
   double ghost_min_frequency = 0.3;
   int max_working_dimension_px = 1280; // larger frames are segmented downscaled, the mask scaled back
   bool refine = true;                  // grabCut refinement of the coarse mask

@@ -167,7 +167,8 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
   report->background_note = model->note;
 
   // A clip is scanned ahead for its first usable frame. A live stream can be read only once: its first
-  // usable frame is taken as it comes, and when none comes within the search, the last frame searched.
+  // usable frame is taken as it comes; when none comes within the search, the next frame with the person
+  // in view (the best-scoring one has gone by).
   int first_frame = -1;
   if (!source->live()) {
     Expected<int> found = FindFirstFrame(options, *model, report);
