@@ -77,7 +77,8 @@ bool TrackerOptions::Check() const {
          lost_confidence_factor >= 0 && lost_confidence_factor <= 1 && mask_search_px >= 0 && bone_slack >= 0 &&
          extremity_slack >= 0 && extremity_slack < 1 && extremity_cone_cos < 1 && extremity_fan_deg >= 0 &&
          extremity_min_limb >= 0 &&
-         arm_upper_arm_cone_deg >= 0 && arm_upper_arm_cone_deg < 180 && min_below_head >= 0 && min_below_head < 1;
+         arm_upper_arm_cone_deg >= 0 && arm_upper_arm_cone_deg < 180 && min_below_head >= 0 && min_below_head < 1 &&
+         hand_colour_options.Check();
 }
 
 namespace {
@@ -225,8 +226,11 @@ void JointTracker::StoreTemplates(const cv::Mat& image, const Pose2D& pose, bool
   }
 }
 
-void JointTracker::Start(const cv::Mat& gray, const Pose2D& pose, const cv::Mat& mask) {
-  (void)mask;  // the first-frame joints were placed on the silhouette already
+void JointTracker::Start(const cv::Mat& gray, const Pose2D& pose, const cv::Mat& mask, const cv::Mat& frame_bgr) {
+  hand_colour_.reset();
+  if (options_.hand_colour) {
+    hand_colour_ = LearnHandColour(frame_bgr, pose, mask, end_length_px_[body::kLeftWrist], options_.hand_colour_options);
+  }
   previous_image_ = Prepare(gray);
   previous_pyramid_ = Pyramid(previous_image_);
   previous_pose_ = pose;
@@ -302,7 +306,7 @@ void JointTracker::ApplyExtremities(const cv::Mat& mask, Pose2D* pose) {
     // was thrown 50-65 px onto the shirt). A lost one is still re-seeded: byebye's waving hand needs it
     // (p95 2.5 -> 5.8 % without, measured in a variant since dropped).
     const bool points_at_camera = limb_px < options_.extremity_min_limb * image_bone_max_px_[e.joint];
-    if (end <= 0 || limb_px < 1 || (!lost_[e.joint] && points_at_camera)) continue;
+    if (end <= 0 || limb_px < 1 || placed_by_colour_[e.joint] || (!lost_[e.joint] && points_at_camera)) continue;
     const cv::Point2f unit = limb / limb_px;
     const float slack = static_cast<float>(options_.extremity_slack), tol = static_cast<float>(options_.extremity_tolerance_px);
     const float longest = end * (1 + slack) + tol;
@@ -403,6 +407,32 @@ void JointTracker::ApplyArmEnds(const cv::Mat& mask, Pose2D* pose) {
   }
 }
 
+void JointTracker::ApplyHandColour(const cv::Mat& frame_bgr, const cv::Mat& mask, Pose2D* pose) {
+  placed_by_colour_.fill(false);
+  if (!hand_colour_ || frame_bgr.empty() || mask.empty()) return;
+  auto& p = pose->joint_in_image_px;
+  const float hand = end_length_px_[body::kLeftWrist];
+  // The face and neck are skin too: not searched within a head's radius (head centre -> top, with a margin)
+  // of the head -> neck line.
+  const float head_radius = 1.25f * end_length_px_[body::kHead];
+  for (int wrist : {body::kLeftWrist, body::kRightWrist}) {
+    const int elbow = kParents[wrist];
+    const float reach = static_cast<float>(options_.arm_max_reach) * (image_bone_max_px_[wrist] + hand);
+    cv::Point2f tip;
+    if (!lost_[wrist] || !FindHandTip(frame_bgr, mask, *hand_colour_, p[elbow], reach, p[body::kHead], p[body::kNeck], head_radius,
+                                      p[wrist], options_.hand_colour_options, &tip)) {
+      continue;
+    }
+    // The wrist is a hand's length back from the tip toward the elbow (half the way, for a forearm that
+    // points at the camera and shows as little more than the hand).
+    const cv::Point2f to_tip = tip - p[elbow];
+    const float d = Length(to_tip);
+    p[wrist] = d < 1 ? tip : tip - to_tip * (std::min(hand, 0.5f * d) / d);
+    pose->confidence[wrist] *= options_.corrected_confidence_factor;
+    placed_by_colour_[wrist] = true;
+  }
+}
+
 // LK on a shoulder sees mostly the upper arm, so an arm raised overhead drags the shoulder up with it, and
 // the torso plates and the hips follow (jump: shoulders 25 px above the head). The head is the best-tracked
 // joint (hair and face have texture), and the neck and shoulders hang below it by nearly a constant amount:
@@ -492,7 +522,7 @@ void JointTracker::FollowParents(const std::array<cv::Point2f, body::kJointCount
   }
 }
 
-Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask) {
+Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask, const cv::Mat& frame_bgr) {
   const cv::Mat image = Prepare(gray);
   std::vector<cv::Mat> pyramid = Pyramid(image);
   std::vector<cv::Point2f> from, forward, backward;
@@ -570,6 +600,7 @@ Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask) {
     }
   };
   pull_inside();
+  ApplyHandColour(frame_bgr, mask, &pose);
   ApplyArmEnds(mask, &pose);
   ApplyExtremities(mask, &pose);
   ApplyBoneLimits(&pose);

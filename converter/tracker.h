@@ -3,10 +3,12 @@
 #pragma once
 
 #include <array>
+#include <optional>
 #include <vector>
 
 #include <opencv2/core.hpp>
 
+#include "converter/hand_colour.h"
 #include "converter/pose.h"
 
 namespace vid2rig {
@@ -74,6 +76,10 @@ struct TrackerOptions {
   // Rays within this of the elbow -> shoulder direction are not searched: from the elbow, the upper arm is a
   // thin end as well, and a slid wrist may be nearer to it than to the hand.
   double arm_upper_arm_cone_deg = 30;
+  // A lost wrist is re-seeded at the tip of the hand-coloured blob within the arm's reach (hand_colour.h),
+  // before the thin-end and extremity rules, when the first frame's hands differ from the clothes.
+  bool hand_colour = true;
+  HandColourOptions hand_colour_options;
   bool Check() const;
 };
 
@@ -85,12 +91,16 @@ class JointTracker {
   JointTracker(const TrackerOptions& options, const std::array<float, body::kJointCount>& image_bone_max_px,
                double figure_height_px = 0);
 
-  // gray: CV_8UC1 (CV_8UC3 is converted). mask: CV_8U 0/255 silhouette, or empty.
-  void Start(const cv::Mat& gray, const Pose2D& pose, const cv::Mat& mask);
+  // gray: CV_8UC1 (CV_8UC3 is converted). mask: CV_8U 0/255 silhouette, or empty. frame_bgr: the colour
+  // frame (CV_8UC3) for the hand-colour cue, or empty to go without it.
+  void Start(const cv::Mat& gray, const Pose2D& pose, const cv::Mat& mask, const cv::Mat& frame_bgr = {});
 
   // Tracks into the next frame (either direction in time). Builds each pyramid once per frame and reuses
-  // it for the forward-backward check and as the next frame's "previous". Mask may be empty.
-  Pose2D Track(const cv::Mat& gray, const cv::Mat& mask);
+  // it for the forward-backward check and as the next frame's "previous". Mask and frame_bgr may be empty.
+  Pose2D Track(const cv::Mat& gray, const cv::Mat& mask, const cv::Mat& frame_bgr = {});
+
+  // Whether Start learnt a hand colour distinct from the clothes (the cue is on).
+  bool has_hand_colour() const { return hand_colour_.has_value(); }
 
   // Which joints failed the LK / forward-backward / appearance checks in the last Track (re-seeded).
   const std::array<bool, body::kJointCount>& lost() const { return lost_; }
@@ -105,6 +115,7 @@ class JointTracker {
   void ApplyBoneLimits(Pose2D* pose);
   void ApplyExtremities(const cv::Mat& mask, Pose2D* pose);
   void ApplyArmEnds(const cv::Mat& mask, Pose2D* pose);
+  void ApplyHandColour(const cv::Mat& frame_bgr, const cv::Mat& mask, Pose2D* pose);
   void StoreTemplates(const cv::Mat& image, const Pose2D& pose, bool all);
 
   TrackerOptions options_;
@@ -120,6 +131,8 @@ class JointTracker {
   std::array<bool, body::kJointCount> lost_{};
   std::array<cv::Point2f, body::kJointCount> start_from_head_px_{};  // joint - head at Start
   bool head_anchors_ = false;  // KeepShouldersBelowTheHead applies (set by Start)
+  std::optional<HandColourModel> hand_colour_;  // learnt by Start
+  std::array<bool, body::kJointCount> placed_by_colour_{};  // this Track's wrists re-seeded by hand colour
 };
 
 // Abdomen and chest image positions derived from the tracked ones (same rule as the first frame): both on

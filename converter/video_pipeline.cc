@@ -62,14 +62,14 @@ cv::Mat Gray(const cv::Mat& bgr) {
 }
 
 // Frames before the first usable one, kept (PNG-compressed, so a late start does not hold raw video in
-// memory) for tracking backward in time.
+// memory) for tracking backward in time. In colour: the tracker's hand-colour cue needs it.
 struct BufferedFrame {
-  std::vector<uchar> gray_png, mask_png;
+  std::vector<uchar> bgr_png, mask_png;
 };
 
-BufferedFrame Compress(const cv::Mat& gray, const cv::Mat& mask) {
+BufferedFrame Compress(const cv::Mat& frame_bgr, const cv::Mat& mask) {
   BufferedFrame b;
-  cv::imencode(".png", gray, b.gray_png, {cv::IMWRITE_PNG_COMPRESSION, 1});
+  cv::imencode(".png", frame_bgr, b.bgr_png, {cv::IMWRITE_PNG_COMPRESSION, 1});
   if (!mask.empty()) cv::imencode(".png", mask, b.mask_png, {cv::IMWRITE_PNG_COMPRESSION, 1});
   return b;
 }
@@ -183,7 +183,7 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
   std::vector<Pose2D> poses;
   std::vector<bool> lost;
   std::optional<JointTracker> tracker;
-  cv::Mat frame, first_gray, first_mask;
+  cv::Mat frame, first_gray, first_bgr, first_mask;
   Pose2D first_pose;
   double pixels_per_metre = 0;
   for (int index = 0; source->Read(&frame); ++index) {
@@ -202,7 +202,7 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
       }
     }
     if (first_frame < 0 || index < first_frame) {
-      before.push_back(Compress(gray, mask));
+      before.push_back(Compress(frame, mask));
       poses.emplace_back();
       continue;
     }
@@ -226,14 +226,15 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
       pixels_per_metre = silhouette.box.height / options.subject_height_m;
       tracker.emplace(options.tracker, ImageBoneLimits(*pose, pixels_per_metre, options.subject_height_m),
                       silhouette.box.height);
-      tracker->Start(gray, *pose, silhouette.mask);
+      tracker->Start(gray, *pose, silhouette.mask, frame);
       first_pose = *pose;
       first_gray = gray;
+      first_bgr = frame.clone();
       first_mask = silhouette.mask;
       poses.push_back(*pose);
       continue;
     }
-    poses.push_back(tracker->Track(gray, mask));
+    poses.push_back(tracker->Track(gray, mask, frame));
   }
   if (first_frame < 0) {  // a live stream that ended before its first frame was found
     if (live_search.best < 0) return std::unexpected(live_search.NoPerson(static_cast<int>(poses.size()), *model));
@@ -258,11 +259,11 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
   if (!before.empty()) {
     JointTracker backward(options.tracker, ImageBoneLimits(first_pose, pixels_per_metre, options.subject_height_m),
                           pixels_per_metre * options.subject_height_m);
-    backward.Start(first_gray, first_pose, first_mask);
+    backward.Start(first_gray, first_pose, first_mask, first_bgr);
     for (int index = static_cast<int>(before.size()) - 1; index >= 0; --index) {
-      const cv::Mat gray = cv::imdecode(before[index].gray_png, cv::IMREAD_GRAYSCALE);
+      const cv::Mat bgr = cv::imdecode(before[index].bgr_png, cv::IMREAD_COLOR);
       const cv::Mat mask = before[index].mask_png.empty() ? cv::Mat() : cv::imdecode(before[index].mask_png, cv::IMREAD_GRAYSCALE);
-      poses[index] = backward.Track(gray, mask);
+      poses[index] = backward.Track(Gray(bgr), mask, bgr);
       before[index] = {};
     }
   }

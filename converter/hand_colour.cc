@@ -1,0 +1,163 @@
+#include "converter/hand_colour.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+namespace vid2rig {
+namespace {
+
+using body::kParents;
+
+int Bin(const HandColourModel& m, const cv::Vec3b& ycrcb) {
+  const int bins = 256 / m.bin_levels;
+  return ycrcb[1] / m.bin_levels * bins + ycrcb[2] / m.bin_levels;
+}
+
+// Normalised (Cr, Cb) histogram of the pixels of `region` bright enough to have a chroma, blurred by a bin.
+cv::Mat Histogram(const HandColourModel& m, const cv::Mat& ycrcb, const cv::Mat& region, double min_luma) {
+  const int bins = 256 / m.bin_levels;
+  cv::Mat h(bins, bins, CV_32F, cv::Scalar(0));
+  int n = 0;
+  for (int y = 0; y < ycrcb.rows; ++y) {
+    for (int x = 0; x < ycrcb.cols; ++x) {
+      const cv::Vec3b& c = ycrcb.at<cv::Vec3b>(y, x);
+      if (region.at<uchar>(y, x) == 0 || c[0] < min_luma) continue;
+      h.at<float>(c[1] / m.bin_levels, c[2] / m.bin_levels) += 1, ++n;
+    }
+  }
+  if (n > 0) h /= n;
+  cv::GaussianBlur(h, h, cv::Size(3, 3), 1.0, 1.0, cv::BORDER_CONSTANT);
+  return h;
+}
+
+// Hand-coloured pixels of `region` (CV_8U 0/255) in blobs of at least min_blob_share x the hand's area,
+// after a 3x3 opening: patches of printed cloth that pass for skin go, a hand stays.
+cv::Mat HandMap(const HandColourModel& m, const cv::Mat& ycrcb, const cv::Mat& region, const HandColourOptions& o) {
+  cv::Mat hand(ycrcb.size(), CV_8U, cv::Scalar(0));
+  for (int y = 0; y < ycrcb.rows; ++y) {
+    for (int x = 0; x < ycrcb.cols; ++x) {
+      const cv::Vec3b& c = ycrcb.at<cv::Vec3b>(y, x);
+      if (region.at<uchar>(y, x) && c[0] >= o.min_luma && m.is_hand[Bin(m, c)]) hand.at<uchar>(y, x) = 255;
+    }
+  }
+  cv::morphologyEx(hand, hand, cv::MORPH_OPEN, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3)));
+  cv::Mat labels, stats, centroids;
+  const int count = cv::connectedComponentsWithStats(hand, labels, stats, centroids, 8, CV_32S);
+  std::vector<uchar> keep(count, 0);
+  for (int label = 1; label < count; ++label) {
+    keep[label] = stats.at<int>(label, cv::CC_STAT_AREA) >= o.min_blob_share * m.hand_area_px;
+  }
+  for (int y = 0; y < hand.rows; ++y) {
+    for (int x = 0; x < hand.cols; ++x) hand.at<uchar>(y, x) = keep[labels.at<int>(y, x)] ? 255 : 0;
+  }
+  return hand;
+}
+
+double Share(const cv::Mat& hand_map, const cv::Mat& region) {
+  const int n = cv::countNonZero(region);
+  return n ? static_cast<double>(cv::countNonZero(hand_map & region)) / n : 0;
+}
+
+}  // namespace
+
+bool HandColourOptions::Check() const {
+  return bin_levels >= 1 && bin_levels <= 64 && 256 % bin_levels == 0 && ratio > 0 && min_luma >= 0 &&
+         min_luma < 255 && min_hand_share >= 0 && min_hand_share <= 1 && max_body_share >= 0 && max_body_share <= 1 &&
+         min_blob_share >= 0;
+}
+
+std::optional<HandColourModel> LearnHandColour(const cv::Mat& frame_bgr, const Pose2D& pose, const cv::Mat& mask,
+                                               double hand_length_px, const HandColourOptions& options) {
+  if (frame_bgr.empty() || frame_bgr.type() != CV_8UC3 || mask.empty() || mask.size() != frame_bgr.size() ||
+      !(hand_length_px >= 2)) {
+    return std::nullopt;
+  }
+  const auto& p = pose.joint_in_image_px;
+  const int radius = std::max(1, static_cast<int>(std::lround(0.5 * hand_length_px)));
+  // The hands: from each wrist along the forearm, a disc of half the hand's length.
+  cv::Mat hands(mask.size(), CV_8U, cv::Scalar(0));
+  int hand_count = 0;
+  for (int wrist : {body::kLeftWrist, body::kRightWrist}) {
+    const cv::Point2f forearm = p[wrist] - p[kParents[wrist]];
+    const float length = std::hypot(forearm.x, forearm.y);
+    if (length < 1) continue;
+    cv::circle(hands, p[wrist] + forearm * (radius / length), radius, cv::Scalar(255), cv::FILLED);
+    ++hand_count;
+  }
+  hands &= mask;
+  // The clothes: the trunk (shoulder -> hip on each side and down the middle) and the legs.
+  cv::Mat clothes(mask.size(), CV_8U, cv::Scalar(0));
+  const cv::Point2f shoulders = 0.5f * (p[body::kLeftShoulder] + p[body::kRightShoulder]);
+  const cv::Point2f hips = 0.5f * (p[body::kLeftHip] + p[body::kRightHip]);
+  const std::pair<cv::Point2f, cv::Point2f> lines[] = {
+      {p[body::kLeftShoulder], p[body::kLeftHip]}, {p[body::kRightShoulder], p[body::kRightHip]}, {shoulders, hips},
+      {p[body::kLeftHip], p[body::kLeftKnee]},     {p[body::kLeftKnee], p[body::kLeftAnkle]},
+      {p[body::kRightHip], p[body::kRightKnee]},   {p[body::kRightKnee], p[body::kRightAnkle]}};
+  for (const auto& [a, b] : lines) cv::line(clothes, a, b, cv::Scalar(255), 2 * radius);
+  clothes &= mask & ~hands;
+  const int hand_pixels = cv::countNonZero(hands);
+  if (hand_count == 0 || hand_pixels == 0 || cv::countNonZero(clothes) == 0) return std::nullopt;
+
+  HandColourModel model;
+  model.bin_levels = options.bin_levels;
+  model.hand_area_px = static_cast<double>(hand_pixels) / hand_count;
+  cv::Mat ycrcb;
+  cv::cvtColor(frame_bgr, ycrcb, cv::COLOR_BGR2YCrCb);
+  const cv::Mat hand_histogram = Histogram(model, ycrcb, hands, options.min_luma);
+  const cv::Mat clothes_histogram = Histogram(model, ycrcb, clothes, options.min_luma);
+  model.is_hand.assign(hand_histogram.total(), 0);
+  for (int i = 0; i < static_cast<int>(hand_histogram.total()); ++i) {
+    const float hand_p = hand_histogram.at<float>(i), clothes_p = clothes_histogram.at<float>(i);
+    model.is_hand[i] = hand_p > 0 && hand_p >= options.ratio * clothes_p;
+  }
+  const cv::Mat hand_map = HandMap(model, ycrcb, mask, options);
+  model.hand_share = Share(hand_map, hands);
+  model.body_share = Share(hand_map, clothes);
+  if (model.hand_share < options.min_hand_share || model.body_share > options.max_body_share) return std::nullopt;
+  return model;
+}
+
+bool FindHandTip(const cv::Mat& frame_bgr, const cv::Mat& mask, const HandColourModel& model, cv::Point2f elbow_px,
+                 float reach_px, cv::Point2f head_px, cv::Point2f neck_px, float head_radius_px, cv::Point2f predicted_px,
+                 const HandColourOptions& options, cv::Point2f* tip_px) {
+  if (frame_bgr.empty() || mask.empty() || mask.size() != frame_bgr.size() || !(reach_px >= 2)) return false;
+  const cv::Rect box = cv::Rect(cvFloor(elbow_px.x - reach_px), cvFloor(elbow_px.y - reach_px),
+                                cvCeil(2 * reach_px) + 1, cvCeil(2 * reach_px) + 1) &
+                       cv::Rect(0, 0, frame_bgr.cols, frame_bgr.rows);
+  if (box.area() == 0) return false;
+  // Searched: the silhouette within reach of the elbow, less the face and neck.
+  const cv::Point offset = box.tl();
+  cv::Mat region(box.size(), CV_8U, cv::Scalar(0));
+  cv::circle(region, cv::Point2f(elbow_px) - cv::Point2f(offset), cvRound(reach_px), cv::Scalar(255), cv::FILLED);
+  cv::line(region, head_px - cv::Point2f(offset), neck_px - cv::Point2f(offset), cv::Scalar(0),
+           std::max(1, cvRound(2 * head_radius_px)));
+  region &= mask(box);
+  cv::Mat ycrcb;
+  cv::cvtColor(frame_bgr(box), ycrcb, cv::COLOR_BGR2YCrCb);
+  const cv::Mat hand = HandMap(model, ycrcb, region, options);
+  cv::Mat labels, stats, centroids;
+  const int count = cv::connectedComponentsWithStats(hand, labels, stats, centroids, 8, CV_32S);
+  std::vector<float> farthest(count, -1);
+  std::vector<cv::Point2f> tips(count);
+  for (int y = 0; y < box.height; ++y) {
+    for (int x = 0; x < box.width; ++x) {
+      const int label = labels.at<int>(y, x);
+      if (label == 0) continue;
+      const cv::Point2f q(static_cast<float>(offset.x + x), static_cast<float>(offset.y + y));
+      const float d = std::hypot(q.x - elbow_px.x, q.y - elbow_px.y);
+      if (d > farthest[label]) farthest[label] = d, tips[label] = q;
+    }
+  }
+  float best = -1;
+  for (int label = 1; label < count; ++label) {
+    if (farthest[label] < 0) continue;
+    const float d = std::hypot(tips[label].x - predicted_px.x, tips[label].y - predicted_px.y);
+    if (best < 0 || d < best) best = d, *tip_px = tips[label];
+  }
+  return best >= 0;
+}
+
+}  // namespace vid2rig

@@ -1,0 +1,56 @@
+// converter/hand_colour.h — the hands' colour, learnt on the first frame, as a cue for a wrist that LK has lost.
+#pragma once
+//
+// Why: a hand is low-texture, so LK loses it when it moves fast (a dribble pushes the hand down 10 px a
+// frame), and the silhouette's thin-end rule cannot see it when the forearm lies against the body (the
+// mask is one blob there). But bare hands, or gloves, usually differ in colour from the clothes: the first
+// frame says by how much. Where they do not (a shirtless subject, skin-coloured clothes), the cue is off.
+
+#include <optional>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "converter/pose.h"
+
+namespace vid2rig {
+
+struct HandColourOptions {
+  // The model is a pair of (Cr, Cb) histograms, the hands' and the clothes' (trunk and legs), with bins of
+  // bin_levels grey levels, blurred by one bin. A colour is the hands' where the hand histogram is at
+  // least `ratio` x the clothes' (Swain & Ballard's ratio back-projection).
+  int bin_levels = 8;
+  double ratio = 3;
+  double min_luma = 40;  // darker pixels carry no usable chroma (shadow, hair)
+  // The cue is on only if at least min_hand_share of the hands' pixels and at most max_body_share of the
+  // clothes' pass: otherwise the clothes would pass for hands.
+  double min_hand_share = 0.5;
+  double max_body_share = 0.03;
+  // A blob must cover this share of the first frame's hand disc to be a hand (specks on printed cloth).
+  double min_blob_share = 0.3;
+  bool Check() const;
+};
+
+// Which (Cr, Cb) bins are the hands', and the hand's area at the first frame.
+struct HandColourModel {
+  int bin_levels = 8;
+  std::vector<unsigned char> is_hand;  // (256 / bin_levels)^2 bins, Cr major
+  double hand_area_px = 0;             // silhouette pixels in the hand disc, per hand
+  double hand_share = 0, body_share = 0;  // of the first frame's hand and clothes pixels that pass
+};
+
+// Learns the model from the first frame (BGR), its joints and silhouette. hand_length_px: wrist -> tip.
+// nullopt when the hands are hidden, too small, or not distinct from the clothes.
+std::optional<HandColourModel> LearnHandColour(const cv::Mat& frame_bgr, const Pose2D& pose, const cv::Mat& mask,
+                                               double hand_length_px, const HandColourOptions& options);
+
+// The tip of the hand-coloured blob reachable from the elbow: the blob pixel farthest from `elbow_px`,
+// within `reach_px`, inside the silhouette and away from the face and neck (skin too: closer than
+// `head_radius_px` to the segment head_px -> neck_px is not searched). Of several blobs, the one whose tip is
+// nearest `predicted_px`.
+// False if none is big enough.
+bool FindHandTip(const cv::Mat& frame_bgr, const cv::Mat& mask, const HandColourModel& model, cv::Point2f elbow_px,
+                 float reach_px, cv::Point2f head_px, cv::Point2f neck_px, float head_radius_px, cv::Point2f predicted_px,
+                 const HandColourOptions& options, cv::Point2f* tip_px);
+
+}  // namespace vid2rig
