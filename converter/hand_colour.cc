@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
@@ -61,6 +62,12 @@ double Share(const cv::Mat& hand_map, const cv::Mat& region) {
   return n ? static_cast<double>(cv::countNonZero(hand_map & region)) / n : 0;
 }
 
+// A colour frame and its silhouette, as the cue reads them.
+bool InputsFit(const cv::Mat& frame_bgr, const cv::Mat& mask) {
+  return !frame_bgr.empty() && frame_bgr.type() == CV_8UC3 && !mask.empty() && mask.type() == CV_8UC1 &&
+         mask.size() == frame_bgr.size();
+}
+
 }  // namespace
 
 bool HandColourOptions::Check() const {
@@ -71,23 +78,27 @@ bool HandColourOptions::Check() const {
 
 std::optional<HandColourModel> LearnHandColour(const cv::Mat& frame_bgr, const Pose2D& pose, const cv::Mat& mask,
                                                double hand_length_px, const HandColourOptions& options) {
-  if (frame_bgr.empty() || frame_bgr.type() != CV_8UC3 || mask.empty() || mask.size() != frame_bgr.size() ||
-      !(hand_length_px >= 2)) {
+  if (!options.Check() || !InputsFit(frame_bgr, mask) || !(hand_length_px >= 2) ||
+      hand_length_px > 0.5 * std::max(frame_bgr.cols, frame_bgr.rows)) {
     return std::nullopt;
   }
   const auto& p = pose.joint_in_image_px;
   const int radius = std::max(1, static_cast<int>(std::lround(0.5 * hand_length_px)));
-  // The hands: from each wrist along the forearm, a disc of half the hand's length.
+  // The hands: a disc of radius half a hand, centred half a hand past each wrist along the forearm. A
+  // hand counts only if its disc meets the silhouette (the area per hand is the blob-size reference).
   cv::Mat hands(mask.size(), CV_8U, cv::Scalar(0));
   int hand_count = 0;
   for (int wrist : {body::kLeftWrist, body::kRightWrist}) {
     const cv::Point2f forearm = p[wrist] - p[kParents[wrist]];
     const float length = std::hypot(forearm.x, forearm.y);
-    if (length < 1) continue;
-    cv::circle(hands, p[wrist] + forearm * (radius / length), radius, cv::Scalar(255), cv::FILLED);
+    if (!(length >= 1) || !(length < 1e5f)) continue;  // also NaN
+    cv::Mat disc(mask.size(), CV_8U, cv::Scalar(0));
+    cv::circle(disc, p[wrist] + forearm * (radius / length), radius, cv::Scalar(255), cv::FILLED);
+    disc &= mask;
+    if (cv::countNonZero(disc) == 0) continue;
+    hands |= disc;
     ++hand_count;
   }
-  hands &= mask;
   // The clothes: the trunk (shoulder -> hip on each side and down the middle) and the legs.
   cv::Mat clothes(mask.size(), CV_8U, cv::Scalar(0));
   const cv::Point2f shoulders = 0.5f * (p[body::kLeftShoulder] + p[body::kRightShoulder]);
@@ -123,7 +134,11 @@ std::optional<HandColourModel> LearnHandColour(const cv::Mat& frame_bgr, const P
 bool FindHandTip(const cv::Mat& frame_bgr, const cv::Mat& mask, const HandColourModel& model, cv::Point2f elbow_px,
                  float reach_px, cv::Point2f head_px, cv::Point2f neck_px, float head_radius_px, cv::Point2f predicted_px,
                  const HandColourOptions& options, cv::Point2f* tip_px) {
-  if (frame_bgr.empty() || mask.empty() || mask.size() != frame_bgr.size() || !(reach_px >= 2)) return false;
+  const size_t bins = 256 / std::max(1, model.bin_levels);
+  if (!options.Check() || !InputsFit(frame_bgr, mask) || model.is_hand.size() != bins * bins || !(reach_px >= 2) ||
+      !(reach_px <= std::max(frame_bgr.cols, frame_bgr.rows)) || !(std::isfinite(elbow_px.x) && std::isfinite(elbow_px.y))) {
+    return false;
+  }
   const cv::Rect box = cv::Rect(cvFloor(elbow_px.x - reach_px), cvFloor(elbow_px.y - reach_px),
                                 cvCeil(2 * reach_px) + 1, cvCeil(2 * reach_px) + 1) &
                        cv::Rect(0, 0, frame_bgr.cols, frame_bgr.rows);
@@ -132,8 +147,10 @@ bool FindHandTip(const cv::Mat& frame_bgr, const cv::Mat& mask, const HandColour
   const cv::Point offset = box.tl();
   cv::Mat region(box.size(), CV_8U, cv::Scalar(0));
   cv::circle(region, cv::Point2f(elbow_px) - cv::Point2f(offset), cvRound(reach_px), cv::Scalar(255), cv::FILLED);
-  cv::line(region, head_px - cv::Point2f(offset), neck_px - cv::Point2f(offset), cv::Scalar(0),
-           std::max(1, cvRound(2 * head_radius_px)));
+  if (std::isfinite(head_px.x + head_px.y + neck_px.x + neck_px.y + head_radius_px)) {
+    cv::line(region, head_px - cv::Point2f(offset), neck_px - cv::Point2f(offset), cv::Scalar(0),
+             std::clamp(cvRound(2 * head_radius_px), 1, 2 * std::max(box.width, box.height)));
+  }
   region &= mask(box);
   cv::Mat ycrcb;
   cv::cvtColor(frame_bgr(box), ycrcb, cv::COLOR_BGR2YCrCb);
@@ -151,13 +168,17 @@ bool FindHandTip(const cv::Mat& frame_bgr, const cv::Mat& mask, const HandColour
       if (d > farthest[label]) farthest[label] = d, tips[label] = q;
     }
   }
-  float best = -1;
+  // Nearest the prediction (a NaN prediction: the first blob).
+  int chosen = 0;
+  float best = 0;
   for (int label = 1; label < count; ++label) {
     if (farthest[label] < 0) continue;
     const float d = std::hypot(tips[label].x - predicted_px.x, tips[label].y - predicted_px.y);
-    if (best < 0 || d < best) best = d, *tip_px = tips[label];
+    if (chosen == 0 || d < best) best = d, chosen = label;
   }
-  return best >= 0;
+  if (chosen == 0) return false;
+  *tip_px = tips[chosen];
+  return true;
 }
 
 }  // namespace vid2rig

@@ -21,7 +21,7 @@ struct HandColourOptions {
   // least `ratio` x the clothes' (Swain & Ballard's ratio back-projection).
   int bin_levels = 8;
   double ratio = 3;
-  double min_luma = 40;  // darker pixels carry no usable chroma (shadow, hair)
+  double min_luma = 40;  // Y level (0-255): darker pixels carry no usable chroma (shadow, hair)
   // The cue is on only if at least min_hand_share of the hands' pixels and at most max_body_share of the
   // clothes' pass: otherwise the clothes would pass for hands.
   double min_hand_share = 0.5;
@@ -35,20 +35,22 @@ struct HandColourOptions {
 struct HandColourModel {
   int bin_levels = 8;
   std::vector<unsigned char> is_hand;  // (256 / bin_levels)^2 bins, Cr major
-  double hand_area_px = 0;             // silhouette pixels in the hand disc, per hand
+  double hand_area_px = 0;             // pixel count of the silhouette in a hand disc, per hand
   double hand_share = 0, body_share = 0;  // of the first frame's hand and clothes pixels that pass
 };
 
-// Learns the model from the first frame (BGR), its joints and silhouette. hand_length_px: wrist -> tip.
-// nullopt when the hands are hidden, too small, or not distinct from the clothes.
+// Learns the model from the first frame (CV_8UC3 BGR), its joints (image pixels) and silhouette (CV_8UC1).
+// hand_length_px: wrist -> fingertip in the image. nullopt when the hands are hidden, too small, or not
+// distinct from the clothes, or on bad input.
 std::optional<HandColourModel> LearnHandColour(const cv::Mat& frame_bgr, const Pose2D& pose, const cv::Mat& mask,
                                                double hand_length_px, const HandColourOptions& options);
 
 // The tip of the hand-coloured blob reachable from the elbow: the blob pixel farthest from `elbow_px`,
 // within `reach_px`, inside the silhouette and away from the face and neck (skin too: closer than
-// `head_radius_px` to the segment head_px -> neck_px is not searched). Of several blobs, the one whose tip is
-// nearest `predicted_px`.
-// False if none is big enough.
+// `head_radius_px` to the segment head_px -> neck_px is not searched). Of several blobs, the one whose tip
+// is nearest `predicted_px`. Crossed bare forearms make one blob, whose far end may be the other hand.
+// All positions in image pixels. False if no blob is big enough, or on bad input (frame not CV_8UC3, mask
+// not CV_8UC1 of its size, a model not made with these options).
 bool FindHandTip(const cv::Mat& frame_bgr, const cv::Mat& mask, const HandColourModel& model, cv::Point2f elbow_px,
                  float reach_px, cv::Point2f head_px, cv::Point2f neck_px, float head_radius_px, cv::Point2f predicted_px,
                  const HandColourOptions& options, cv::Point2f* tip_px);

@@ -85,7 +85,7 @@ cv::Point2f SwingLeftForearmAgainstTheThigh(Pose2D* pose, float angle_rad = 0.35
   auto& p = pose->joint_in_image_px;
   const cv::Point2f elbow = p[body::kLeftElbow], to_wrist = p[body::kLeftWrist] - elbow;
   const float forearm = std::hypot(to_wrist.x, to_wrist.y);
-  // Toward the hip line's far side, at 20 degrees from vertical.
+  // Toward the body.
   const float side = p[body::kLeftHip].x < elbow.x ? -1.0f : 1.0f;
   const cv::Point2f unit(side * std::sin(angle_rad), std::cos(angle_rad));
   p[body::kLeftWrist] = elbow + unit * forearm;
@@ -116,6 +116,20 @@ TEST(HandColour, ClothesOfTheHandsColourTurnTheCueOff) {
   const Pose2D rest = StandingPose();
   const Scene scene = Draw(rest, kSkin);  // a skin-coloured shirt (or a shirtless subject)
   EXPECT_FALSE(LearnHandColour(scene.bgr, rest, scene.mask, HandPx(), {}).has_value());
+}
+
+// A big skin-coloured print on the shirt passes the ratio test (the hands' colour is rarer on the clothes
+// than on the hands) but covers too much of the clothes: the cue must stay off.
+TEST(HandColour, ASkinColouredPrintOnTheShirtTurnsTheCueOff) {
+  const Pose2D rest = StandingPose();
+  Scene scene = Draw(rest);
+  const auto& p = rest.joint_in_image_px;
+  const cv::Point2f centre = 0.5f * (p[body::kNeck] + p[body::kAbdomen]);
+  cv::rectangle(scene.bgr, cv::Rect(cvRound(centre.x) - 8, cvRound(centre.y) - 8, 16, 16), kSkin, cv::FILLED);
+  EXPECT_FALSE(LearnHandColour(scene.bgr, rest, scene.mask, HandPx(), {}).has_value());
+  HandColourOptions lenient;
+  lenient.max_body_share = 1;  // the same print allowed: the cue comes on, so the share test is what refused
+  EXPECT_TRUE(LearnHandColour(scene.bgr, rest, scene.mask, HandPx(), lenient).has_value());
 }
 
 TEST(HandColour, TheFaceAndNeckAreNotAHand) {

@@ -312,7 +312,8 @@ bool LiftOptions::Check() const {
          max_sign_flip_dz_m >= 0 && min_sign_evidence >= 0 && undecided_sign_scale >= 0 &&
          undecided_sign_scale <= 1 && angle_limit_weight >= 0 && acceleration_weight >= 0 && prior_weight >= 0 && rigidity_weight >= 0 &&
          hard_flip_cost > 0 && limb_noise_margin_m >= 0 && travel_weight >= 0 && min_travel_speed_mps >= 0 &&
-         full_travel_speed_mps > min_travel_speed_mps && travel_window_s > 0;
+         full_travel_speed_mps > min_travel_speed_mps && travel_window_s > 0 && max_back_lean_deg >= 0 &&
+         max_back_lean_deg <= 180;
 }
 
 BodyScale EstimateBodyScale(const std::vector<Pose2D>& poses, double subject_height_m, int first_frame) {
@@ -390,6 +391,12 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, doub
       // Rigid torso (residual in units of 5 cm), and a weak preference for leaning forward over back.
       unary[s] = options.rigidity_weight * RigidityResidual(f.xy[t], torso_z) / 0.05;
       if (s & 1) unary[s] += options.prior_weight * dz[body::kChest] / std::max(1e-9, L[body::kChest]);
+      {
+        const double up_m = f.xy[t][body::kNeck].y - f.xy[t][body::kAbdomen].y;
+        const double back_m = -forward_z * torso_z[body::kNeck];
+        const double back_lean = std::atan2(back_m, std::max(1e-9, up_m));
+        unary[s] += options.angle_limit_weight * std::max(0.0, back_lean - options.max_back_lean_deg * kDegree);
+      }
       if (travel_strength > 0) {
         // Travelling right (+x), the left shoulder and hip are behind their parents and the right ones in
         // front. Each side on its own: a cost on the left-right difference alone leaves "both forward" free.

@@ -17,6 +17,10 @@ struct LiftOptions {
   // Off by default: on the shared synthetic clips both made the result worse (docs/depth-and-tracking.md).
   double rigidity_weight = 0;        // cost per 5 cm RMS of the torso's departure from a rigid turn
   double prior_weight = 0;           // weak priors: torso leans forward, limbs in front of the body
+  // Balance: a standing person leans back at most this far from upright (abdomen -> neck against the
+  // image's vertical, backward = away from the facing side) before falling, but bends forward to 90
+  // degrees and more. Beyond it, angle_limit_weight per radian, like a joint limit.
+  double max_back_lean_deg = 30;
   double hard_flip_cost = 1e3;       // a flip where |dz| is large (effectively forbidden)
   // A run of frames whose sign is decided by less than this (the best path with the other sign costs at
   // most this much more: limits, priors and continuity) keeps only `undecided_sign_scale` of its |dz|: a

@@ -142,6 +142,32 @@ TEST(Lift, AnUndecidedSignGivesNoDepthAndALimitDecidesIt) {
   }
 }
 
+// No joint limit decides a trunk's lean (the hips turn both ways), but balance does: bent 50 degrees
+// toward the camera, the mirror reading leans 50 degrees back, which a standing person cannot.
+TEST(Lift, ATrunkBentFarForwardIsNotReadAsLeaningBack) {
+  Pose3D truth = RestPose();
+  const glm::quat bend = AxisAngle(50, {1, 0, 0});  // the chest toward +Z, the camera
+  const glm::vec3 abdomen = truth[body::kAbdomen];
+  for (int j = 0; j < body::kJointCount; ++j) {
+    if (j == body::kChest || IsDescendant(j, body::kChest)) truth[j] = abdomen + bend * (truth[j] - abdomen);
+  }
+  const float neck_z = TruthRelative(truth, body::kNeck).z;
+  ASSERT_GT(neck_z, 0.3f);
+  const std::vector<Pose2D> image(10, Project(truth));
+  auto lifted = LiftSequence(image, kFps, TruthScale(), Facing::kFront, ExactImage());
+  ASSERT_TRUE(lifted.has_value());
+  // The torso deadband reads 10 % of the foreshortening as none: 0.70 of the bone's length in depth
+  // instead of sin 50 = 0.77.
+  EXPECT_GT(lifted->front()[body::kNeck].z, 0.85f * neck_z);
+  EXPECT_LT(lifted->front()[body::kNeck].z, 1.02f * neck_z);
+  // Without the balance limit nothing decides the sign, and an undecided sign gets no depth.
+  LiftOptions no_limit = ExactImage();
+  no_limit.max_back_lean_deg = 180;
+  auto undecided = LiftSequence(image, kFps, TruthScale(), Facing::kFront, no_limit);
+  ASSERT_TRUE(undecided.has_value());
+  EXPECT_NEAR(undecided->front()[body::kNeck].z, 0.0f, 1e-6);
+}
+
 TEST(Lift, FacingAwayTurnsForward) {
   Pose3D truth = RestPose();
   RotateBelow(&truth, body::kLeftKnee, AxisAngle(60, {1, 0, 0}));

@@ -419,8 +419,8 @@ void JointTracker::ApplyHandColour(const cv::Mat& frame_bgr, const cv::Mat& mask
     const int elbow = kParents[wrist];
     const float reach = static_cast<float>(options_.arm_max_reach) * (image_bone_max_px_[wrist] + hand);
     cv::Point2f tip;
-    if (!lost_[wrist] || !FindHandTip(frame_bgr, mask, *hand_colour_, p[elbow], reach, p[body::kHead], p[body::kNeck], head_radius,
-                                      p[wrist], options_.hand_colour_options, &tip)) {
+    if (!lost_[wrist] || !FindHandTip(frame_bgr, mask, *hand_colour_, p[elbow], reach, p[body::kHead], p[body::kNeck],
+                                      head_radius, p[wrist], options_.hand_colour_options, &tip)) {
       continue;
     }
     // The wrist is a hand's length back from the tip toward the elbow (half the way, for a forearm that

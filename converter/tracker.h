@@ -47,7 +47,7 @@ struct TrackerOptions {
   float lost_confidence_factor = 0.5f;  // confidence x this per lost frame
   float reacquired_confidence_factor = 0.8f;
   float confidence_gain = 0.2f;         // per well-tracked frame, up to the joint's start confidence
-  float corrected_confidence_factor = 0.8f;  // a joint moved by the bone, extremity, arm-end or head rule
+  float corrected_confidence_factor = 0.8f;  // a joint moved by the bone, extremity, arm-end, hand-colour or head rule
   // Silhouette: a joint outside the mask moves to the nearest mask pixel within this radius.
   int mask_search_px = 60;
   double bone_slack = 0.05;  // image bone may exceed image_bone_max_px by this fraction before clamping
