@@ -83,6 +83,9 @@ std::optional<HandColourModel> LearnHandColour(const cv::Mat& frame_bgr, const P
     return std::nullopt;
   }
   const auto& p = pose.joint_in_image_px;
+  for (const cv::Point2f& q : p) {
+    if (!(std::abs(q.x) < 1e5f && std::abs(q.y) < 1e5f)) return std::nullopt;  // also NaN
+  }
   const int radius = std::max(1, static_cast<int>(std::lround(0.5 * hand_length_px)));
   // The hands: a disc of radius half a hand, centred half a hand past each wrist along the forearm. A
   // hand counts only if its disc meets the silhouette (the area per hand is the blob-size reference).
@@ -134,8 +137,9 @@ std::optional<HandColourModel> LearnHandColour(const cv::Mat& frame_bgr, const P
 bool FindHandTip(const cv::Mat& frame_bgr, const cv::Mat& mask, const HandColourModel& model, cv::Point2f elbow_px,
                  float reach_px, cv::Point2f head_px, cv::Point2f neck_px, float head_radius_px, cv::Point2f predicted_px,
                  const HandColourOptions& options, cv::Point2f* tip_px) {
-  const size_t bins = 256 / std::max(1, model.bin_levels);
-  if (!options.Check() || !InputsFit(frame_bgr, mask) || model.is_hand.size() != bins * bins || !(reach_px >= 2) ||
+  const size_t bins = 256 / std::max(1, options.bin_levels);
+  if (!options.Check() || !InputsFit(frame_bgr, mask) || model.bin_levels != options.bin_levels ||
+      model.is_hand.size() != bins * bins || !(reach_px >= 2) ||
       !(reach_px <= std::max(frame_bgr.cols, frame_bgr.rows)) || !(std::isfinite(elbow_px.x) && std::isfinite(elbow_px.y))) {
     return false;
   }
@@ -149,7 +153,7 @@ bool FindHandTip(const cv::Mat& frame_bgr, const cv::Mat& mask, const HandColour
   cv::circle(region, cv::Point2f(elbow_px) - cv::Point2f(offset), cvRound(reach_px), cv::Scalar(255), cv::FILLED);
   if (std::isfinite(head_px.x + head_px.y + neck_px.x + neck_px.y + head_radius_px)) {
     cv::line(region, head_px - cv::Point2f(offset), neck_px - cv::Point2f(offset), cv::Scalar(0),
-             std::clamp(cvRound(2 * head_radius_px), 1, 2 * std::max(box.width, box.height)));
+             cvRound(std::clamp(2.0f * head_radius_px, 1.0f, 2.0f * static_cast<float>(std::max(box.width, box.height)))));
   }
   region &= mask(box);
   cv::Mat ycrcb;

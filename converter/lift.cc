@@ -378,6 +378,17 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, doub
   }
   const auto& L = scale.bone_length_m;
   const std::vector<double> travel_mps = TravelSpeedsMps(f, frames_per_second, options);
+  // The balance limit holds for a body on its feet: neck above the abdomen and the ankles well below the
+  // hips (a third of a leg, which a deep crouch keeps). Lying, a handstand or a cartwheel is left to
+  // continuity.
+  std::vector<bool> standing(frames);
+  const double leg_m = 0.5 * (L[body::kLeftKnee] + L[body::kLeftAnkle] + L[body::kRightKnee] + L[body::kRightAnkle]);
+  for (int t = 0; t < frames; ++t) {
+    const auto& xy = f.xy[t];
+    const double hips_y = 0.5 * (xy[body::kLeftHip].y + xy[body::kRightHip].y);
+    const double ankles_y = 0.5 * (xy[body::kLeftAnkle].y + xy[body::kRightAnkle].y);
+    standing[t] = xy[body::kNeck].y > xy[body::kAbdomen].y && hips_y - ankles_y > leg_m / 3;
+  }
   for (int t = 0; t < frames; ++t) {
     const auto& dz = f.abs_dz[t];
     const double travel_strength =
@@ -391,7 +402,7 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, doub
       // Rigid torso (residual in units of 5 cm), and a weak preference for leaning forward over back.
       unary[s] = options.rigidity_weight * RigidityResidual(f.xy[t], torso_z) / 0.05;
       if (s & 1) unary[s] += options.prior_weight * dz[body::kChest] / std::max(1e-9, L[body::kChest]);
-      {
+      if (standing[t]) {
         const double up_m = f.xy[t][body::kNeck].y - f.xy[t][body::kAbdomen].y;
         const double back_m = -forward_z * torso_z[body::kNeck];
         const double back_lean = std::atan2(back_m, std::max(1e-9, up_m));

@@ -19,7 +19,9 @@ struct LiftOptions {
   double prior_weight = 0;           // weak priors: torso leans forward, limbs in front of the body
   // Balance: a standing person leans back at most this far from upright (abdomen -> neck against the
   // image's vertical, backward = away from the facing side) before falling, but bends forward to 90
-  // degrees and more. Beyond it, angle_limit_weight per radian, like a joint limit.
+  // degrees and more. Beyond it, angle_limit_weight per radian, like a joint limit. Only in frames where
+  // the body is on its feet (neck above the abdomen, ankles a third of a leg or more below the hips).
+  // 90 or more: off.
   double max_back_lean_deg = 30;
   double hard_flip_cost = 1e3;       // a flip where |dz| is large (effectively forbidden)
   // A run of frames whose sign is decided by less than this (the best path with the other sign costs at

@@ -143,7 +143,8 @@ TEST(Lift, AnUndecidedSignGivesNoDepthAndALimitDecidesIt) {
 }
 
 // No joint limit decides a trunk's lean (the hips turn both ways), but balance does: bent 50 degrees
-// toward the camera, the mirror reading leans 50 degrees back, which a standing person cannot.
+// toward the camera, the mirror reading leans about 47 degrees back (after the deadband), which a standing
+// person cannot.
 TEST(Lift, ATrunkBentFarForwardIsNotReadAsLeaningBack) {
   Pose3D truth = RestPose();
   const glm::quat bend = AxisAngle(50, {1, 0, 0});  // the chest toward +Z, the camera
@@ -166,6 +167,12 @@ TEST(Lift, ATrunkBentFarForwardIsNotReadAsLeaningBack) {
   auto undecided = LiftSequence(image, kFps, TruthScale(), Facing::kFront, no_limit);
   ASSERT_TRUE(undecided.has_value());
   EXPECT_NEAR(undecided->front()[body::kNeck].z, 0.0f, 1e-6);
+  // Upside down (a handstand), balance says nothing: the limit is off and the sign stays undecided.
+  Pose3D inverted = truth;
+  for (glm::vec3& q : inverted) q = abdomen + AxisAngle(180, {0, 0, 1}) * (q - abdomen);
+  auto handstand = LiftSequence(std::vector<Pose2D>(10, Project(inverted)), kFps, TruthScale(), Facing::kFront, ExactImage());
+  ASSERT_TRUE(handstand.has_value());
+  EXPECT_NEAR(handstand->front()[body::kNeck].z, 0.0f, 1e-6);
 }
 
 TEST(Lift, FacingAwayTurnsForward) {
