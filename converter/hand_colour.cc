@@ -35,8 +35,10 @@ cv::Mat Histogram(const HandColourModel& m, const cv::Mat& ycrcb, const cv::Mat&
 }
 
 // Hand-coloured pixels of `region` (CV_8U 0/255) in blobs of at least min_blob_share x the hand's area,
-// after a 3x3 opening: patches of printed cloth that pass for skin go, a hand stays.
-cv::Mat HandMap(const HandColourModel& m, const cv::Mat& ycrcb, const cv::Mat& region, const HandColourOptions& o) {
+// after a 3x3 opening: patches of printed cloth that pass for skin go, a hand stays. `labels`, if given,
+// gets each kept pixel's blob label (CV_32S, 0 elsewhere) and `blobs` the label count.
+cv::Mat HandMap(const HandColourModel& m, const cv::Mat& ycrcb, const cv::Mat& region, const HandColourOptions& o,
+                cv::Mat* labels_out = nullptr, int* blobs = nullptr) {
   cv::Mat hand(ycrcb.size(), CV_8U, cv::Scalar(0));
   for (int y = 0; y < ycrcb.rows; ++y) {
     for (int x = 0; x < ycrcb.cols; ++x) {
@@ -52,8 +54,14 @@ cv::Mat HandMap(const HandColourModel& m, const cv::Mat& ycrcb, const cv::Mat& r
     keep[label] = stats.at<int>(label, cv::CC_STAT_AREA) >= o.min_blob_share * m.hand_area_px;
   }
   for (int y = 0; y < hand.rows; ++y) {
-    for (int x = 0; x < hand.cols; ++x) hand.at<uchar>(y, x) = keep[labels.at<int>(y, x)] ? 255 : 0;
+    for (int x = 0; x < hand.cols; ++x) {
+      int& label = labels.at<int>(y, x);
+      if (!keep[label]) label = 0;
+      hand.at<uchar>(y, x) = label ? 255 : 0;
+    }
   }
+  if (labels_out) *labels_out = labels;
+  if (blobs) *blobs = count;
   return hand;
 }
 
@@ -158,9 +166,9 @@ bool FindHandTip(const cv::Mat& frame_bgr, const cv::Mat& mask, const HandColour
   region &= mask(box);
   cv::Mat ycrcb;
   cv::cvtColor(frame_bgr(box), ycrcb, cv::COLOR_BGR2YCrCb);
-  const cv::Mat hand = HandMap(model, ycrcb, region, options);
-  cv::Mat labels, stats, centroids;
-  const int count = cv::connectedComponentsWithStats(hand, labels, stats, centroids, 8, CV_32S);
+  cv::Mat labels;
+  int count = 0;
+  HandMap(model, ycrcb, region, options, &labels, &count);
   std::vector<float> farthest(count, -1);
   std::vector<cv::Point2f> tips(count);
   for (int y = 0; y < box.height; ++y) {

@@ -1,10 +1,10 @@
 // converter/hand_colour.h — the hands' colour, learnt on the first frame, as a cue for a wrist that LK has lost.
-#pragma once
 //
 // Why: a hand is low-texture, so LK loses it when it moves fast (a dribble pushes the hand down 10 px a
 // frame), and the silhouette's thin-end rule cannot see it when the forearm lies against the body (the
 // mask is one blob there). But bare hands, or gloves, usually differ in colour from the clothes: the first
 // frame says by how much. Where they do not (a shirtless subject, skin-coloured clothes), the cue is off.
+#pragma once
 
 #include <optional>
 #include <vector>

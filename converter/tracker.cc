@@ -361,7 +361,7 @@ void JointTracker::ApplyArmEnds(const cv::Mat& mask, Pose2D* pose) {
     const int elbow = kParents[wrist];
     const float forearm = image_bone_max_px_[wrist];
     if (forearm <= 0 || hand <= 0) continue;
-    const float reach = forearm + hand;
+    const float reach = ArmReachPx(wrist);
     const float max_exit = static_cast<float>(options_.arm_max_reach) * reach;
     // Thin ends of the mask within the arm's reach, one per run of neighbouring ray directions: the ray of
     // the run that reaches farthest points along the forearm (its neighbours leave through the side).
@@ -407,6 +407,10 @@ void JointTracker::ApplyArmEnds(const cv::Mat& mask, Pose2D* pose) {
   }
 }
 
+float JointTracker::ArmReachPx(int wrist) const {
+  return image_bone_max_px_[wrist] + end_length_px_[wrist];
+}
+
 void JointTracker::ApplyHandColour(const cv::Mat& frame_bgr, const cv::Mat& mask, Pose2D* pose) {
   placed_by_colour_.fill(false);
   if (!hand_colour_ || frame_bgr.empty() || mask.empty()) return;
@@ -417,7 +421,7 @@ void JointTracker::ApplyHandColour(const cv::Mat& frame_bgr, const cv::Mat& mask
   const float head_radius = 1.25f * end_length_px_[body::kHead];
   for (int wrist : {body::kLeftWrist, body::kRightWrist}) {
     const int elbow = kParents[wrist];
-    const float reach = static_cast<float>(options_.arm_max_reach) * (image_bone_max_px_[wrist] + hand);
+    const float reach = static_cast<float>(options_.arm_max_reach) * ArmReachPx(wrist);
     cv::Point2f tip;
     if (!lost_[wrist] || !FindHandTip(frame_bgr, mask, *hand_colour_, p[elbow], reach, p[body::kHead], p[body::kNeck],
                                       head_radius, p[wrist], options_.hand_colour_options, &tip)) {

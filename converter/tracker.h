@@ -116,6 +116,7 @@ class JointTracker {
   void ApplyExtremities(const cv::Mat& mask, Pose2D* pose);
   void ApplyArmEnds(const cv::Mat& mask, Pose2D* pose);
   void ApplyHandColour(const cv::Mat& frame_bgr, const cv::Mat& mask, Pose2D* pose);
+  float ArmReachPx(int wrist) const;  // elbow -> fingertip at most in the image: forearm bound + hand
   void StoreTemplates(const cv::Mat& image, const Pose2D& pose, bool all);
 
   TrackerOptions options_;
