@@ -284,8 +284,9 @@ void JointTracker::ApplyBoneLimits(Pose2D* pose) {
       const cv::Point2f bone = p[child] - p[parent];
       const float length = Length(bone);
       if (limit <= 0 || length <= limit) continue;
-      // Move the end that is less trustworthy: the parent only when it alone was lost this frame.
-      const bool move_parent = lost_[parent] && !lost_[child] && parent != body::kNeck;
+      // Move the end that is less trustworthy: the parent only when it alone was lost this frame (a lost
+      // neck included: the head is the best-tracked joint, and must not be pulled down after it).
+      const bool move_parent = lost_[parent] && !lost_[child];
       const int mover = move_parent ? parent : child;
       const cv::Point2f fixed = move_parent ? p[child] : p[parent];
       p[mover] = fixed + (p[mover] - fixed) * (limit / length);

@@ -241,6 +241,34 @@ TEST(Tracker, BoneLengthLimitCatchesDrift) {
   EXPECT_LT(Distance(tracked.joint_in_image_px[body::kRightKnee], RestImagePose(kStep).joint_in_image_px[body::kRightKnee]), 1.0f);
 }
 
+// The head is the best-tracked joint (face and hair have texture), so where a lost neck has drifted too far
+// from it, the bone rule moves the neck back to the head, not the head down to the neck (jump's landing:
+// the head was dragged ~20 px down by the neck below it).
+TEST(Tracker, BoneLengthLimitMovesALostNeckNotTheHead) {
+  const MovingTexture texture;
+  JointTracker tracker(TrackerOptions{}, BoneLengthsPx());
+  Pose2D start = RestImagePose({0, 0});
+  const float drift_px = 12;
+  start.joint_in_image_px[body::kNeck].y += drift_px;
+  tracker.Start(texture.Frame({0, 0}), start, cv::Mat());
+  // The drifted neck is hidden under a still patch (plain cloth, a scarf), so it is lost in frame 1.
+  cv::Mat second = texture.Frame(kStep);
+  const cv::Point neck(start.joint_in_image_px[body::kNeck] + kStep);
+  cv::Mat cover(25, 25, CV_8U);
+  cv::RNG(5).fill(cover, cv::RNG::UNIFORM, 0, 256);
+  cover.copyTo(second(cv::Rect(neck.x - 12, neck.y - 12, 25, 25)));
+  const Pose2D tracked = tracker.Track(second, cv::Mat());
+  ASSERT_TRUE(tracker.lost()[body::kNeck]);
+  ASSERT_FALSE(tracker.lost()[body::kHead]);
+  const Pose2D truth = RestImagePose(kStep);
+  EXPECT_LT(Distance(tracked.joint_in_image_px[body::kHead], truth.joint_in_image_px[body::kHead]), 1.0f);
+  const cv::Point2f bone = tracked.joint_in_image_px[body::kHead] - tracked.joint_in_image_px[body::kNeck];
+  EXPECT_LE(std::hypot(bone.x, bone.y), BoneLengthsPx()[body::kHead] * (1 + TrackerOptions{}.bone_slack) + 0.01f);
+  // Moved back toward the truth: at most the slack's worth of the bone off, from 12 px.
+  EXPECT_LT(Distance(tracked.joint_in_image_px[body::kNeck], truth.joint_in_image_px[body::kNeck]),
+            BoneLengthsPx()[body::kHead] * TrackerOptions{}.bone_slack + 1.0f);
+}
+
 // Tracks one frame of an unchanged textured image (so LK keeps every joint where it started) through the
 // silhouette `mask`, starting from `start`; what moves a joint is the silhouette rules alone.
 Pose2D SilhouetteRulesOnly(const Pose2D& start, const cv::Mat& mask, const TrackerOptions& options) {
