@@ -38,7 +38,8 @@ struct SignProblem {
   std::vector<int> bones;               // joint index of each bone (bone = joint -> parent)
   std::vector<std::vector<int>> sign;   // [state][bone] +-1
   std::vector<std::vector<double>> unary;                 // [frame][state]: angle limits and priors
-  std::vector<std::vector<std::vector<double>>> joint_z;  // [frame][state][k]: z of the part's joints
+  int joints = 0;                                         // joints of the part given a z by each state
+  std::vector<std::vector<double>> joint_z;               // [frame][state * joints + k]: z of the part's joints
 };
 
 // The chosen state of every frame, and the min-marginals: margin[t][s] is the cost of the best path that
@@ -76,67 +77,114 @@ SignPath SolveSigns(const SignProblem& p, const std::vector<std::array<double, k
   };
   const auto acceleration_cost = [&](int t, int c, int a, int b) {
     double cost = 0;
-    const auto& z0 = p.joint_z[t - 2][c];
-    const auto& z1 = p.joint_z[t - 1][a];
-    const auto& z2 = p.joint_z[t][b];
-    for (size_t k = 0; k < z2.size(); ++k) {
+    const double* z0 = &p.joint_z[t - 2][c * p.joints];
+    const double* z1 = &p.joint_z[t - 1][a * p.joints];
+    const double* z2 = &p.joint_z[t][b * p.joints];
+    for (int k = 0; k < p.joints; ++k) {
       const double acc = z2[k] - 2 * z1[k] + z0[k];
       cost += acc * acc;
     }
     return o.acceleration_weight * cost;
   };
   constexpr double kInf = std::numeric_limits<double>::infinity();
-  // forward[t][a * n + b]: best cost of frames 0..t with state a at t - 1 and b at t (t >= 1).
-  std::vector<std::vector<double>> forward(frames, std::vector<double>(n * n, kInf));
-  std::vector<std::vector<int>> back(frames, std::vector<int>(n * n, 0));
-  for (int a = 0; a < n; ++a) {
-    for (int b = 0; b < n; ++b) forward[1][a * n + b] = p.unary[0][a] + p.unary[1][b] + flip_cost(1, a, b);
+  const int pairs = n * n;
+  // backward[t][a * n + b]: best cost of frames t + 1.. given state a at t - 1 and b at t (t >= 1; 0 at the
+  // last frame). One row from the next.
+  std::vector<double> tail(pairs);  // what of frame t + 1's cost does not depend on the state at t - 1
+  const auto backward_step = [&](int t, const double* next, double* row) {
+    for (int b = 0; b < n; ++b) {
+      for (int c = 0; c < n; ++c) tail[b * n + c] = p.unary[t + 1][c] + flip_cost(t + 1, b, c) + next[b * n + c];
+    }
+    for (int a = 0; a < n; ++a) {
+      for (int b = 0; b < n; ++b) {
+        double best = kInf;
+        for (int c = 0; c < n; ++c) best = std::min(best, acceleration_cost(t + 1, a, b, c) + tail[b * n + c]);
+        row[a * n + b] = best;
+      }
+    }
+  };
+  // Memory is what bounds the clip length: the torso has 32 states, so a row is 1024 pairs (8 KB), and
+  // keeping every frame's forward and backward rows took 20 KB a frame. So the backward rows are kept
+  // only every kBlock frames (checkpoints), and each block's rows are computed again from the checkpoint
+  // after it when the forward pass gets there (the backward work done twice); the forward rows roll, and
+  // the back-pointers are bytes (1 KB a frame).
+  constexpr int kBlock = 64;
+  const auto is_checkpoint = [&](int t) { return t % kBlock == 0 || t == frames - 1; };
+  std::vector<std::vector<double>> checkpoint((frames - 1) / kBlock + 2);  // [t / kBlock], and the last frame
+  const auto checkpoint_row = [&](int t) -> std::vector<double>& {
+    return t == frames - 1 ? checkpoint.back() : checkpoint[t / kBlock];
+  };
+  {
+    std::vector<double> next(pairs, 0.0), row(pairs);
+    checkpoint_row(frames - 1) = next;
+    for (int t = frames - 2; t >= 1; --t) {
+      backward_step(t, next.data(), row.data());
+      if (is_checkpoint(t)) checkpoint_row(t) = row;
+      std::swap(next, row);
+    }
   }
+  // The backward rows of frames first..last (a block), from the checkpoint after it.
+  std::vector<double> block(static_cast<size_t>(kBlock) * pairs);
+  int block_first = -1;
+  const auto backward_row = [&](int t) -> const double* {
+    if (is_checkpoint(t)) return checkpoint_row(t).data();
+    const int first = t - t % kBlock, last = std::min(first + kBlock, frames - 1);  // last: a checkpoint
+    if (first != block_first) {
+      const double* next = checkpoint_row(last).data();
+      for (int u = last - 1; u > first; --u) {
+        double* row = &block[static_cast<size_t>(u - first) * pairs];
+        backward_step(u, next, row);
+        next = row;
+      }
+      block_first = first;
+    }
+    return &block[static_cast<size_t>(t - block_first) * pairs];
+  };
+  // forward[a * n + b]: best cost of frames 0..t with state a at t - 1 and b at t (t >= 1); back[t][a * n +
+  // b]: the state at t - 2 on that path (t >= 2). The min-marginals are taken as the pass goes.
+  std::vector<double> forward(pairs), previous(pairs);
+  std::vector<std::vector<unsigned char>> back(frames);
+  result.margin.assign(frames, std::vector<double>(n, kInf));
+  double optimum = kInf;
+  const auto add_margins = [&](int t) {
+    const double* backward = backward_row(t);
+    for (int a = 0; a < n; ++a) {
+      for (int b = 0; b < n; ++b) {
+        const double through = forward[a * n + b] + backward[a * n + b] - optimum;
+        result.margin[t][b] = std::min(result.margin[t][b], through);
+        if (t == 1) result.margin[0][a] = std::min(result.margin[0][a], through);
+      }
+    }
+  };
+  for (int a = 0; a < n; ++a) {
+    for (int b = 0; b < n; ++b) forward[a * n + b] = p.unary[0][a] + p.unary[1][b] + flip_cost(1, a, b);
+  }
+  // Every frame's best path through some (a, b) is the optimum; frame 1 gives it before the pass ends.
+  const double* backward_1 = backward_row(1);
+  for (int ab = 0; ab < pairs; ++ab) optimum = std::min(optimum, forward[ab] + backward_1[ab]);
+  add_margins(1);
   for (int t = 2; t < frames; ++t) {
+    std::swap(forward, previous);
+    back[t].resize(pairs);
     for (int a = 0; a < n; ++a) {
       for (int b = 0; b < n; ++b) {
         double best = kInf;
         int best_c = 0;
         for (int c = 0; c < n; ++c) {
-          const double total = forward[t - 1][c * n + a] + acceleration_cost(t, c, a, b);
+          const double total = previous[c * n + a] + acceleration_cost(t, c, a, b);
           if (total < best) best = total, best_c = c;
         }
-        forward[t][a * n + b] = best + p.unary[t][b] + flip_cost(t, a, b);
-        back[t][a * n + b] = best_c;
+        forward[a * n + b] = best + p.unary[t][b] + flip_cost(t, a, b);
+        back[t][a * n + b] = static_cast<unsigned char>(best_c);
       }
     }
+    add_margins(t);
   }
-  // backward[t][a * n + b]: best cost of frames t + 1.. given state a at t - 1 and b at t.
-  std::vector<std::vector<double>> backward(frames, std::vector<double>(n * n, 0.0));
-  for (int t = frames - 2; t >= 1; --t) {
-    for (int a = 0; a < n; ++a) {
-      for (int b = 0; b < n; ++b) {
-        double best = kInf;
-        for (int c = 0; c < n; ++c) {
-          best = std::min(best, acceleration_cost(t + 1, a, b, c) + p.unary[t + 1][c] + flip_cost(t + 1, b, c) +
-                                    backward[t + 1][b * n + c]);
-        }
-        backward[t][a * n + b] = best;
-      }
-    }
-  }
-  const auto& last_cost = forward[frames - 1];
-  const int last = static_cast<int>(std::min_element(last_cost.begin(), last_cost.end()) - last_cost.begin());
-  const double optimum = last_cost[last];
+  const int last = static_cast<int>(std::min_element(forward.begin(), forward.end()) - forward.begin());
   result.state.resize(frames);
   result.state[frames - 1] = last % n;
   result.state[frames - 2] = last / n;
   for (int t = frames - 1; t >= 2; --t) result.state[t - 2] = back[t][result.state[t - 1] * n + result.state[t]];
-  result.margin.assign(frames, std::vector<double>(n, kInf));
-  for (int t = 1; t < frames; ++t) {
-    for (int a = 0; a < n; ++a) {
-      for (int b = 0; b < n; ++b) {
-        const double through = forward[t][a * n + b] + backward[t][a * n + b] - optimum;
-        result.margin[t][b] = std::min(result.margin[t][b], through);
-        if (t == 1) result.margin[0][a] = std::min(result.margin[0][a], through);
-      }
-    }
-  }
   return result;
 }
 
@@ -260,6 +308,7 @@ Frames ImageToMetres(const std::vector<Pose2D>& poses, const BodyScale& scale, c
 constexpr int kTorsoBones[] = {body::kChest, body::kNeck, body::kLeftShoulder, body::kRightShoulder,
                                body::kLeftHip, body::kRightHip};
 constexpr int kTorsoStates = 32;
+static_assert(kTorsoStates <= 256, "SolveSigns keeps its back-pointers as bytes");
 
 int TorsoSign(int state, int joint) {
   const auto bit = [state](int b) { return (state >> b) & 1 ? -1 : 1; };
@@ -371,6 +420,7 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, doub
   // 1. Torso (abdomen at z = 0).
   SignProblem torso;
   torso.states = kTorsoStates;
+  torso.joints = static_cast<int>(std::size(kTorsoBones));
   torso.bones.assign(std::begin(kTorsoBones), std::end(kTorsoBones));
   torso.sign.resize(kTorsoStates);
   for (int s = 0; s < kTorsoStates; ++s) {
@@ -395,7 +445,7 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, doub
         std::clamp((std::abs(travel_mps[t]) - options.min_travel_speed_mps) /
                        (options.full_travel_speed_mps - options.min_travel_speed_mps), 0.0, 1.0);
     auto& unary = torso.unary.emplace_back(kTorsoStates, 0.0);
-    auto& z = torso.joint_z.emplace_back(kTorsoStates);
+    auto& z = torso.joint_z.emplace_back();
     for (int s = 0; s < kTorsoStates; ++s) {
       std::array<double, kJoints> torso_z{};
       for (int j : kTorsoBones) torso_z[j] = torso_z[kParents[j]] + TorsoSign(s, j) * forward_z * dz[j];
@@ -418,7 +468,7 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, doub
           unary[s] += options.travel_weight * travel_strength * wrong_m / 0.05;
         }
       }
-      for (int j : kTorsoBones) z[s].push_back(torso_z[j]);
+      for (int j : kTorsoBones) z.push_back(torso_z[j]);
     }
   }
   const SignPath torso_path = SolveSigns(torso, f.abs_dz, options);
@@ -433,12 +483,13 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, doub
   // 2. Head: one bone, leaning forward preferred.
   SignProblem head;
   head.states = 2;
+  head.joints = 1;
   head.bones = {body::kHead};
   head.sign = {{1}, {-1}};
   for (int t = 0; t < frames; ++t) {
     const double dz = f.abs_dz[t][body::kHead], neck_z = world[t][body::kNeck].z;
     head.unary.push_back({0.0, options.prior_weight * dz / std::max(1e-9, L[body::kHead])});
-    head.joint_z.push_back({{neck_z + forward_z * dz}, {neck_z - forward_z * dz}});
+    head.joint_z.push_back({neck_z + forward_z * dz, neck_z - forward_z * dz});
   }
   const SignPath head_path = SolveSigns(head, f.abs_dz, options);
   const auto head_keep = SignConfidenceScale(head, head_path, f.abs_dz, options);
@@ -453,6 +504,7 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, doub
   for (const Limb& limb : kLimbs) {
     SignProblem p;
     p.states = 4;
+    p.joints = 2;
     p.bones = {limb.mid, limb.end};
     p.sign = {{1, 1}, {-1, 1}, {1, -1}, {-1, -1}};
     for (int t = 0; t < frames; ++t) {
@@ -467,13 +519,13 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, doub
       const double ul = glm::length(up);
       const glm::dvec3 down = ul < 1e-9 ? glm::dvec3(0, -1, 0) : -up / ul;
       auto& unary = p.unary.emplace_back(4, 0.0);
-      auto& z = p.joint_z.emplace_back(4);
+      auto& z = p.joint_z.emplace_back();
       for (int s = 0; s < 4; ++s) {
         glm::dvec3 mid = w[limb.mid], end = w[limb.end];
         mid.z = w[limb.root].z + p.sign[s][0] * forward_z * f.abs_dz[t][limb.mid];
         end.z = mid.z + p.sign[s][1] * forward_z * f.abs_dz[t][limb.end];
         unary[s] = LimbCost(limb.is_leg, w[limb.root], mid, end, forward, down, options);
-        z[s] = {mid.z, end.z};
+        z.insert(z.end(), {mid.z, end.z});
       }
     }
     const SignPath path = SolveSigns(p, f.abs_dz, options);

@@ -142,6 +142,34 @@ TEST(Lift, AnUndecidedSignGivesNoDepthAndALimitDecidesIt) {
   }
 }
 
+// The sign solver keeps its backward costs only every few dozen frames and recomputes the rest (memory);
+// what decides a sign at the end of a long clip must still reach its first frame. The arm is raised 50
+// degrees (undecided, as above) for 180 frames, then 80 (decided: forward) for the last 20; its |dz|
+// never nears 0, so it cannot flip, and every frame gets the forward reading. The first 180 frames alone
+// stay undecided.
+TEST(Lift, ASignDecidedAtTheEndOfALongClipHoldsFromItsStart) {
+  const auto arm_raised = [](double degrees) {
+    Pose3D pose = RestPose();
+    RotateBelow(&pose, body::kLeftShoulder, AxisAngle(-degrees, {1, 0, 0}) * AxisAngle(-90, {0, 0, 1}));
+    return pose;
+  };
+  std::vector<Pose3D> truth;
+  for (int f = 0; f < 200; ++f) truth.push_back(arm_raised(f < 180 ? 50 : 50 + 30.0 * (f - 180) / 19));
+  std::vector<Pose2D> image;
+  for (const Pose3D& pose : truth) image.push_back(Project(pose));
+  auto lifted = LiftSequence(image, kFps, TruthScale(), Facing::kFront, ExactImage());
+  ASSERT_TRUE(lifted.has_value());
+  for (size_t f = 0; f < truth.size(); ++f) {
+    for (int j : {body::kLeftElbow, body::kLeftWrist}) {
+      EXPECT_NEAR((*lifted)[f][j].z, TruthRelative(truth[f], j).z, 1e-3) << "frame " << f << " joint " << j;
+    }
+  }
+  image.resize(180);
+  auto undecided = LiftSequence(image, kFps, TruthScale(), Facing::kFront, ExactImage());
+  ASSERT_TRUE(undecided.has_value());
+  EXPECT_NEAR(undecided->front()[body::kLeftWrist].z, undecided->front()[body::kLeftShoulder].z, 1e-6);
+}
+
 // No joint limit decides a trunk's lean (the hips turn both ways), but balance does: bent 50 degrees
 // toward the camera, the mirror reading leans about 47 degrees back (after the deadband), which a standing
 // person cannot.
