@@ -12,6 +12,7 @@ add_library(vid2rig_converter
   hand_colour.cc
   lift.cc
   segmentation.cc
+  sign_solver.cc
   smoothing.cc
   synth.cc
   synth_command.cc
@@ -36,7 +37,7 @@ vid2rig_add_test(converter_frontend_test
   SOURCES contour_test.cc facing_test.cc first_frame_joints_test.cc segmentation_test.cc video_source_test.cc
   LIBS vid2rig::converter)
 vid2rig_add_test(converter_tracking_test
-  SOURCES hand_colour_test.cc lift_test.cc smoothing_test.cc tracker_test.cc
+  SOURCES hand_colour_test.cc lift_test.cc sign_solver_test.cc smoothing_test.cc tracker_test.cc
   LIBS vid2rig::converter)
 vid2rig_add_test(converter_synth_test
   SOURCES eval_test.cc synth_test.cc

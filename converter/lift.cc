@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 #include <glm/geometric.hpp>
 
+#include "converter/sign_solver.h"
 #include "skeleton/anthropometry.h"
 #include "skeleton/body_model.h"
 
@@ -29,163 +30,6 @@ double Percentile(std::vector<double> values, double fraction) {
 double ImageBonePx(const Pose2D& pose, int joint) {
   const cv::Point2f d = pose.joint_in_image_px[joint] - pose.joint_in_image_px[kParents[joint]];
   return std::hypot(d.x, d.y);
-}
-
-// A binary choice of depth signs over the frames of one body part: each state gives every bone of the part
-// a sign and every joint of the part a z; the solver picks one state per frame.
-struct SignProblem {
-  int states = 0;
-  std::vector<int> bones;               // joint index of each bone (bone = joint -> parent)
-  std::vector<std::vector<int>> sign;   // [state][bone] +-1
-  std::vector<std::vector<double>> unary;                 // [frame][state]: angle limits and priors
-  int joints = 0;                                         // joints of the part given a z by each state
-  std::vector<std::vector<double>> joint_z;               // [frame][state * joints + k]: z of the part's joints
-};
-
-// The chosen state of every frame, and the min-marginals: margin[t][s] is the cost of the best path that
-// is in state s at frame t, minus the cost of the best path overall (0 for the chosen state).
-struct SignPath {
-  std::vector<int> state;
-  std::vector<std::vector<double>> margin;
-};
-
-// Second-order Viterbi: the cost of a path is the sum of unary costs, of flip costs (a bone's sign may change
-// only where its |dz| is small) and of the squared z acceleration of the part's joints (so a bone passing
-// through the image plane keeps going instead of bouncing back). A backward pass gives the min-marginals.
-SignPath SolveSigns(const SignProblem& p, const std::vector<std::array<double, kJoints>>& abs_dz,
-                    const LiftOptions& o) {
-  const int frames = static_cast<int>(p.unary.size());
-  const int n = p.states;
-  SignPath result;
-  if (frames == 0) return result;
-  if (frames == 1) {
-    const auto& u = p.unary[0];
-    const double best = *std::min_element(u.begin(), u.end());
-    result.state = {static_cast<int>(std::min_element(u.begin(), u.end()) - u.begin())};
-    result.margin.emplace_back(n);
-    for (int s = 0; s < n; ++s) result.margin[0][s] = u[s] - best;
-    return result;
-  }
-  const auto flip_cost = [&](int t, int a, int b) {
-    double cost = 0;
-    for (size_t i = 0; i < p.bones.size(); ++i) {
-      if (p.sign[a][i] == p.sign[b][i]) continue;
-      const int j = p.bones[i];
-      cost += std::min(abs_dz[t - 1][j], abs_dz[t][j]) > o.max_sign_flip_dz_m ? o.hard_flip_cost : 1e-4;
-    }
-    return cost;
-  };
-  const auto acceleration_cost = [&](int t, int c, int a, int b) {
-    double cost = 0;
-    const double* z0 = &p.joint_z[t - 2][c * p.joints];
-    const double* z1 = &p.joint_z[t - 1][a * p.joints];
-    const double* z2 = &p.joint_z[t][b * p.joints];
-    for (int k = 0; k < p.joints; ++k) {
-      const double acc = z2[k] - 2 * z1[k] + z0[k];
-      cost += acc * acc;
-    }
-    return o.acceleration_weight * cost;
-  };
-  constexpr double kInf = std::numeric_limits<double>::infinity();
-  const int pairs = n * n;
-  // backward[t][a * n + b]: best cost of frames t + 1.. given state a at t - 1 and b at t (t >= 1; 0 at the
-  // last frame). One row from the next.
-  std::vector<double> tail(pairs);  // what of frame t + 1's cost does not depend on the state at t - 1
-  const auto backward_step = [&](int t, const double* next, double* row) {
-    for (int b = 0; b < n; ++b) {
-      for (int c = 0; c < n; ++c) tail[b * n + c] = p.unary[t + 1][c] + flip_cost(t + 1, b, c) + next[b * n + c];
-    }
-    for (int a = 0; a < n; ++a) {
-      for (int b = 0; b < n; ++b) {
-        double best = kInf;
-        for (int c = 0; c < n; ++c) best = std::min(best, acceleration_cost(t + 1, a, b, c) + tail[b * n + c]);
-        row[a * n + b] = best;
-      }
-    }
-  };
-  // Memory is what bounds the clip length: the torso has 32 states, so a row is 1024 pairs (8 KB), and
-  // keeping every frame's forward and backward rows took 20 KB a frame. So the backward rows are kept
-  // only every kBlock frames (checkpoints), and each block's rows are computed again from the checkpoint
-  // after it when the forward pass gets there (the backward work done twice); the forward rows roll, and
-  // the back-pointers are bytes (1 KB a frame).
-  constexpr int kBlock = 64;
-  const auto is_checkpoint = [&](int t) { return t % kBlock == 0 || t == frames - 1; };
-  std::vector<std::vector<double>> checkpoint((frames - 1) / kBlock + 2);  // [t / kBlock], and the last frame
-  const auto checkpoint_row = [&](int t) -> std::vector<double>& {
-    return t == frames - 1 ? checkpoint.back() : checkpoint[t / kBlock];
-  };
-  {
-    std::vector<double> next(pairs, 0.0), row(pairs);
-    checkpoint_row(frames - 1) = next;
-    for (int t = frames - 2; t >= 1; --t) {
-      backward_step(t, next.data(), row.data());
-      if (is_checkpoint(t)) checkpoint_row(t) = row;
-      std::swap(next, row);
-    }
-  }
-  // The backward rows of frames first..last (a block), from the checkpoint after it.
-  std::vector<double> block(static_cast<size_t>(kBlock) * pairs);
-  int block_first = -1;
-  const auto backward_row = [&](int t) -> const double* {
-    if (is_checkpoint(t)) return checkpoint_row(t).data();
-    const int first = t - t % kBlock, last = std::min(first + kBlock, frames - 1);  // last: a checkpoint
-    if (first != block_first) {
-      const double* next = checkpoint_row(last).data();
-      for (int u = last - 1; u > first; --u) {
-        double* row = &block[static_cast<size_t>(u - first) * pairs];
-        backward_step(u, next, row);
-        next = row;
-      }
-      block_first = first;
-    }
-    return &block[static_cast<size_t>(t - block_first) * pairs];
-  };
-  // forward[a * n + b]: best cost of frames 0..t with state a at t - 1 and b at t (t >= 1); back[t][a * n +
-  // b]: the state at t - 2 on that path (t >= 2). The min-marginals are taken as the pass goes.
-  std::vector<double> forward(pairs), previous(pairs);
-  std::vector<std::vector<unsigned char>> back(frames);
-  result.margin.assign(frames, std::vector<double>(n, kInf));
-  double optimum = kInf;
-  const auto add_margins = [&](int t) {
-    const double* backward = backward_row(t);
-    for (int a = 0; a < n; ++a) {
-      for (int b = 0; b < n; ++b) {
-        const double through = forward[a * n + b] + backward[a * n + b] - optimum;
-        result.margin[t][b] = std::min(result.margin[t][b], through);
-        if (t == 1) result.margin[0][a] = std::min(result.margin[0][a], through);
-      }
-    }
-  };
-  for (int a = 0; a < n; ++a) {
-    for (int b = 0; b < n; ++b) forward[a * n + b] = p.unary[0][a] + p.unary[1][b] + flip_cost(1, a, b);
-  }
-  // Every frame's best path through some (a, b) is the optimum; frame 1 gives it before the pass ends.
-  const double* backward_1 = backward_row(1);
-  for (int ab = 0; ab < pairs; ++ab) optimum = std::min(optimum, forward[ab] + backward_1[ab]);
-  add_margins(1);
-  for (int t = 2; t < frames; ++t) {
-    std::swap(forward, previous);
-    back[t].resize(pairs);
-    for (int a = 0; a < n; ++a) {
-      for (int b = 0; b < n; ++b) {
-        double best = kInf;
-        int best_c = 0;
-        for (int c = 0; c < n; ++c) {
-          const double total = previous[c * n + a] + acceleration_cost(t, c, a, b);
-          if (total < best) best = total, best_c = c;
-        }
-        forward[a * n + b] = best + p.unary[t][b] + flip_cost(t, a, b);
-        back[t][a * n + b] = static_cast<unsigned char>(best_c);
-      }
-    }
-    add_margins(t);
-  }
-  const int last = static_cast<int>(std::min_element(forward.begin(), forward.end()) - forward.begin());
-  result.state.resize(frames);
-  result.state[frames - 1] = last % n;
-  result.state[frames - 2] = last / n;
-  for (int t = frames - 1; t >= 2; --t) result.state[t - 2] = back[t][result.state[t - 1] * n + result.state[t]];
-  return result;
 }
 
 // How much of each bone's |dz| to keep, per frame. A bone keeps its sign over a run of frames where |dz|
@@ -308,7 +152,7 @@ Frames ImageToMetres(const std::vector<Pose2D>& poses, const BodyScale& scale, c
 constexpr int kTorsoBones[] = {body::kChest, body::kNeck, body::kLeftShoulder, body::kRightShoulder,
                                body::kLeftHip, body::kRightHip};
 constexpr int kTorsoStates = 32;
-static_assert(kTorsoStates <= 256, "SolveSigns keeps its back-pointers as bytes");
+static_assert(kTorsoStates <= kMaxSignStates);
 
 int TorsoSign(int state, int joint) {
   const auto bit = [state](int b) { return (state >> b) & 1 ? -1 : 1; };
@@ -446,6 +290,7 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, doub
                        (options.full_travel_speed_mps - options.min_travel_speed_mps), 0.0, 1.0);
     auto& unary = torso.unary.emplace_back(kTorsoStates, 0.0);
     auto& z = torso.joint_z.emplace_back();
+    z.reserve(kTorsoStates * torso.joints);
     for (int s = 0; s < kTorsoStates; ++s) {
       std::array<double, kJoints> torso_z{};
       for (int j : kTorsoBones) torso_z[j] = torso_z[kParents[j]] + TorsoSign(s, j) * forward_z * dz[j];

@@ -35,11 +35,12 @@ struct LiftOptions {
   double torso_deadband = 0.1;
   double limb_deadband = 0;  // 0.1 (first session): jump from truth 2D 92 -> 68 mm but byebye 15 -> 40 mm
   // A limb bone's image length is read this much longer (metres at the subject): tracked limb joints
-  // drift a few centimetres, and at d = s L every centimetre of it is ~10 cm of false |dz|. Gains depth from
-  // tracked 2D (byebye 92 -> 66 mm), costs it from exact 2D (dribble 40 -> 60 mm), and a limb bone within
-  // acos(1 - margin / L) of the image plane gets none: ~30 degrees for thigh and shank, ~40 for the
-  // forearm (docs/depth-and-tracking.md). 0 for exact 2D.
-  double limb_noise_margin_m = 0.06;
+  // drift a few centimetres, and at d = s L every centimetre of it is ~10 cm of false |dz|. Sized for
+  // this tracker's drift (6 cm until the sixth session; 9 cm lowered MPJPE on 15 of the 17 benchmark
+  // clips), it costs depth from exact 2D (dribble 40 -> 67 mm), and a limb bone within acos(1 - margin / L)
+  // of the image plane gets none: ~37 degrees for thigh and shank, ~50 for the forearm
+  // (docs/depth-and-tracking.md). 0 for exact 2D; lower it as tracking improves.
+  double limb_noise_margin_m = 0.09;
   // People walk forward: while the abdomen travels sideways in the image faster than `min_travel_speed_mps`,
   // the shoulder and hip lines turn so that the subject's left side is the far one when travelling right
   // (left = up x forward). Cost per 5 cm of each shoulder's or hip's depth (from its parent) against that,

@@ -95,8 +95,8 @@ SynthOptions SmallClip(int frames) {
 TEST(AccuracyRegression, OrthographicFrontalWalk) {
   SynthOptions synth = SmallClip(60);
   synth.arm_angle_deg = 20;
-  // Measured: 2D mean 2.50 %, p95 9.40 %, PA-MPJPE 122.8 mm (first frame 3.85 %, MPJPE 148.7 mm).
-  ExpectWithin(synth, {.err2d_mean_pct = 3.0, .err2d_p95_pct = 11.3, .pa_mpjpe_mm = 147});
+  // Measured: 2D mean 2.50 %, p95 9.40 %, PA-MPJPE 98.8 mm (first frame 3.85 %, MPJPE 134.2 mm).
+  ExpectWithin(synth, {.err2d_mean_pct = 3.0, .err2d_p95_pct = 11.3, .pa_mpjpe_mm = 119});
 }
 
 TEST(AccuracyRegression, PerspectiveYawedWalkWithRaisedArms) {
@@ -106,8 +106,8 @@ TEST(AccuracyRegression, PerspectiveYawedWalkWithRaisedArms) {
   synth.yaw_deg = 15;
   synth.arm_angle_deg = 45;
   synth.seed = 7;
-  // Measured: 2D mean 3.06 %, p95 10.80 %, PA-MPJPE 122.9 mm (first frame 3.31 %, MPJPE 156.8 mm).
-  ExpectWithin(synth, {.err2d_mean_pct = 3.7, .err2d_p95_pct = 13.0, .pa_mpjpe_mm = 148});
+  // Measured: 2D mean 3.06 %, p95 10.80 %, PA-MPJPE 114.9 mm (first frame 3.31 %, MPJPE 149.1 mm).
+  ExpectWithin(synth, {.err2d_mean_pct = 3.7, .err2d_p95_pct = 13.0, .pa_mpjpe_mm = 138});
 }
 
 }  // namespace

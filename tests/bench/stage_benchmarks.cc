@@ -6,14 +6,19 @@
 //   build/tests/bench/vid2rig_benchmarks --benchmark_filter=Lift
 //
 // Results and how to read them: docs/performance.md.
+#include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
+#include <cstddef>
 #include <cstdlib>
 #include <new>
 #include <sstream>
 #include <vector>
 
 #include <benchmark/benchmark.h>
+#include <glm/geometric.hpp>
+#include <glm/vec3.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "converter/lift.h"
@@ -73,7 +78,7 @@ std::vector<std::array<glm::vec3, body::kJointCount>> SwingingWalk(int frames) {
     auto& p = walk[t];
     p = rest;
     const double turn = 0.15 * std::sin(phase);
-    for (int j = 1; j < body::kJointCount; ++j) {  // parents first: rotate the trunk about the vertical
+    for (int j = 1; j < body::kJointCount; ++j) {  // the whole body turns about the vertical through the root
       const glm::vec3 offset = rest[j] - rest[0];
       p[j] = rest[0] + glm::vec3(std::cos(turn) * offset.x + std::sin(turn) * offset.z, offset.y,
                                  -std::sin(turn) * offset.x + std::cos(turn) * offset.z);
