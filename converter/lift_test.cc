@@ -303,7 +303,8 @@ TEST(Lift, EstimatesScaleAndBonesRobustly) {
 // Tracked limb joints drift by centimetres, and near d = s L that is a large false |dz|: a standing body
 // whose knees and wrist drift up to 2 cm would get legs and arms swung 10+ cm out of the image plane. The
 // noise margin keeps them in it, and a really foreshortened forearm (60 degrees toward the camera) still
-// gets most of its depth; the price is that bones within ~30-40 degrees of the image plane get none.
+// gets more than half of its depth (60 % at the default 9 cm); the price is that bones within ~37-50
+// degrees of the image plane get none.
 TEST(Lift, TrackingNoiseNearTheImagePlaneGivesNoFalseDepth) {
   // Slow drift, as tracked joints have it: up to 2 cm, each joint on its own 40-frame cycle.
   Pose3D tilted = RestPose();
@@ -337,7 +338,7 @@ TEST(Lift, TrackingNoiseNearTheImagePlaneGivesNoFalseDepth) {
   const double truth_forearm_m = tilted[body::kRightWrist].z - tilted[body::kRightElbow].z;
   ASSERT_GT(truth_forearm_m, 0.15);
   EXPECT_NEAR(forearm_exact_m, truth_forearm_m, 1e-3);
-  EXPECT_GT(forearm_default_m, 0.6 * truth_forearm_m);
+  EXPECT_GT(forearm_default_m, 0.5 * truth_forearm_m);
 }
 
 // A body walking across the image, turned 60 degrees toward its direction of travel: its shoulder and hip

@@ -4,6 +4,8 @@
 #include <cassert>
 #include <limits>
 
+#include "converter/lift.h"
+
 namespace vid2rig {
 
 SignPath SolveSigns(const SignProblem& p, const std::vector<std::array<double, body::kJointCount>>& abs_dz,
@@ -12,6 +14,7 @@ SignPath SolveSigns(const SignProblem& p, const std::vector<std::array<double, b
   const int n = p.states;
   SignPath result;
   if (frames == 0) return result;
+  // Debug builds only (NDEBUG): the lift builds its six problems right.
   assert(n >= 1 && n <= kMaxSignStates && static_cast<int>(p.sign.size()) == n);
   assert(static_cast<int>(p.joint_z.size()) == frames && static_cast<int>(abs_dz.size()) >= frames);
   assert(std::all_of(p.joint_z.begin(), p.joint_z.end(),
@@ -66,7 +69,7 @@ SignPath SolveSigns(const SignProblem& p, const std::vector<std::array<double, b
     }
   };
   // Memory is what bounds the clip length: the torso has 32 states, so a row is 1024 pairs (8 KB), and
-  // keeping every frame's forward and backward rows and int back-pointers took 20 KB a frame. So the
+  // keeping every frame's forward and backward rows and int back-pointers took 20 KB a frame of these arrays. So the
   // backward rows are kept only every kBlock frames (checkpoints), and each block's rows are computed again
   // from the checkpoint after it when the forward pass gets there (the backward work done twice); the
   // forward rows roll, and the back-pointers are bytes (1 KB a frame).

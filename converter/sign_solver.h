@@ -6,10 +6,11 @@
 #include <array>
 #include <vector>
 
-#include "converter/lift.h"
 #include "skeleton/body_model.h"
 
 namespace vid2rig {
+
+struct LiftOptions;  // converter/lift.h: the flip and continuity costs
 
 // Back-pointers are kept as bytes.
 inline constexpr int kMaxSignStates = 256;
@@ -22,11 +23,12 @@ struct SignProblem {
   std::vector<std::vector<int>> sign;   // [state][bone] +-1
   std::vector<std::vector<double>> unary;                 // [frame][state]: angle limits and priors
   int joints = 0;                                         // joints of the part given a z by each state
-  std::vector<std::vector<double>> joint_z;               // [frame][state * joints + k]: z of the part's joints
+  std::vector<std::vector<double>> joint_z;               // [frame][state * joints + k]: z of the part's joints, metres
 };
 
 // The chosen state of every frame, and the min-marginals: margin[t][s] is the cost of the best path that
-// is in state s at frame t, minus the cost of the best path overall (0 for the chosen state).
+// is in state s at frame t, minus the cost of the best path overall (0 for the chosen state). Costs are
+// unitless: radians of limit violation and weighted squared accelerations, as in LiftOptions.
 struct SignPath {
   std::vector<int> state;
   std::vector<std::vector<double>> margin;

@@ -4,8 +4,11 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <string>
 
 #include <gtest/gtest.h>
+
+#include "converter/lift.h"
 
 namespace vid2rig {
 namespace {
@@ -98,7 +101,8 @@ struct RandomProblem {
   std::vector<std::array<double, body::kJointCount>> abs_dz;
 };
 
-RandomProblem MakeProblem(int frames, int bone_count, unsigned seed) {
+// With `stiff`, the first bone's |dz| never nears 0, so flipping it is a hard flip (hard_flip_cost).
+RandomProblem MakeProblem(int frames, int bone_count, unsigned seed, bool stiff = false) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> unit(0, 1);
   RandomProblem r;
@@ -116,10 +120,14 @@ RandomProblem MakeProblem(int frames, int bone_count, unsigned seed) {
     auto& dz = r.abs_dz.emplace_back();
     dz.fill(0);
     for (int i = 0; i < bone_count; ++i) dz[1 + i] = 0.15 * std::abs(std::sin(0.07 * t + phase[i])) + 0.01 * unit(rng);
+    if (stiff) dz[1] = 0.1 + 0.02 * unit(rng);
     auto& unary = p.unary.emplace_back();
     auto& z = p.joint_z.emplace_back();
     for (int s = 0; s < p.states; ++s) {
       unary.push_back(unit(rng) < 0.3 ? 0.2 * unit(rng) : 0.0);
+      // The stiff bone is pulled to one sign in the first half and the other in the second, so a long
+      // clip's best path pays a hard flip in the middle.
+      if (stiff && (p.sign[s][0] > 0) == (2 * t < frames)) unary.back() += 0.1;
       double depth = 0;
       for (int i = 0; i < bone_count; ++i) z.push_back(depth += p.sign[s][i] * dz[1 + i]);
     }
@@ -127,24 +135,33 @@ RandomProblem MakeProblem(int frames, int bone_count, unsigned seed) {
   return r;
 }
 
-// Clip lengths around the solver's 64-frame checkpoint blocks (and a last frame on one), 2 to 32 states.
+// Solves one random problem both ways: the same states, and every margin within 1e-9 (a NaN fails).
+void ExpectAgreesWithTheReference(int frames, int bone_count, bool stiff, const LiftOptions& options) {
+  const RandomProblem r = MakeProblem(frames, bone_count, 100 * frames + bone_count, stiff);
+  const SignPath solved = SolveSigns(r.problem, r.abs_dz, options);
+  const SignPath reference = ReferenceSolve(r.problem, r.abs_dz, options);
+  const std::string what = std::to_string(frames) + " frames, " + std::to_string(r.problem.states) + " states" +
+                           (stiff ? ", one stiff bone" : "");
+  ASSERT_EQ(solved.state, reference.state) << what;
+  ASSERT_EQ(solved.margin.size(), reference.margin.size()) << what;
+  int off = 0;
+  for (int t = 0; t < frames; ++t) {
+    ASSERT_EQ(solved.margin[t].size(), reference.margin[t].size()) << what;
+    for (int s = 0; s < r.problem.states; ++s) off += !(std::abs(solved.margin[t][s] - reference.margin[t][s]) <= 1e-9);
+  }
+  EXPECT_EQ(off, 0) << what;
+}
+
+// Clip lengths around the solver's 64-frame checkpoint blocks (and a last frame on one): 1-257 frames with
+// 2 and 4 states, 1-130 with 32 (the reference is slow there); with and without a bone that can only flip
+// at the hard cost, which then shapes the other states' margins.
 TEST(SignSolver, AgreesWithThePlainViterbiOnAnyClipLength) {
-  const LiftOptions options;
+  LiftOptions options;
+  options.hard_flip_cost = 3;  // low enough that paths through the stiff bone's other sign are finite and vary
   for (int bone_count : {1, 2, 5}) {
     for (int frames : {1, 2, 3, 4, 63, 64, 65, 66, 127, 128, 129, 130, 200, 257}) {
-      if (bone_count == 5 && frames > 130) continue;  // the reference is slow at 32 states
-      const RandomProblem r = MakeProblem(frames, bone_count, 100 * frames + bone_count);
-      const SignPath solved = SolveSigns(r.problem, r.abs_dz, options);
-      const SignPath reference = ReferenceSolve(r.problem, r.abs_dz, options);
-      ASSERT_EQ(solved.state, reference.state) << frames << " frames, " << r.problem.states << " states";
-      ASSERT_EQ(solved.margin.size(), reference.margin.size());
-      double worst = 0;
-      for (int t = 0; t < frames; ++t) {
-        for (int s = 0; s < r.problem.states; ++s) {
-          worst = std::max(worst, std::abs(solved.margin[t][s] - reference.margin[t][s]));
-        }
-      }
-      EXPECT_LT(worst, 1e-9) << frames << " frames, " << r.problem.states << " states";
+      if (bone_count == 5 && frames > 130) continue;
+      for (bool stiff : {false, true}) ExpectAgreesWithTheReference(frames, bone_count, stiff, options);
     }
   }
 }

@@ -136,7 +136,7 @@ TEST_F(VideoPipeline, MarchingFigureIsTrackedAndLifted) {
 }
 
 // The march bends the shanks only 23 degrees out of the image plane: inside the default limb noise margin
-// (6 cm, set for the noisier tracks of the shared clips; even 2 cm flattens them, since the tracked shank
+// (9 cm, set for the noisier tracks of the shared clips; even 2 cm flattens them, since the tracked shank
 // is a little long), which gives them no depth at all. This test is about the signs, so the margin is off.
 TEST_F(VideoPipeline, DepthSignsPutShanksBehindAndForearmsInFront) {
   SynthOptions synth;
