@@ -90,13 +90,14 @@ SynthOptions SmallClip(int frames) {
   return synth;
 }
 
-// Bounds: the value measured on 2026-12-14 (the pipeline as of this test's last bound update)
+// Bounds: the value measured on 2026-12-15 (the pipeline as of this test's last bound update)
 // plus 20 %, enough for platform noise in OpenCV's float code, not for a real regression.
 TEST(AccuracyRegression, OrthographicFrontalWalk) {
   SynthOptions synth = SmallClip(60);
   synth.arm_angle_deg = 20;
-  // Measured: 2D mean 2.50 %, p95 9.40 %, PA-MPJPE 98.8 mm (first frame 3.85 %, MPJPE 134.2 mm).
-  ExpectWithin(synth, {.err2d_mean_pct = 3.0, .err2d_p95_pct = 11.3, .pa_mpjpe_mm = 119});
+  // Measured: 2D mean 1.36 %, p95 3.84 %, PA-MPJPE 71.1 mm (first frame 3.85 %, MPJPE 109.2 mm). Until
+  // synth dropped CMU's leading T-pose frame, the clip snapped out of it: 2.50 %, 9.40 %, 98.8 mm.
+  ExpectWithin(synth, {.err2d_mean_pct = 1.65, .err2d_p95_pct = 4.6, .pa_mpjpe_mm = 86});
 }
 
 TEST(AccuracyRegression, PerspectiveYawedWalkWithRaisedArms) {
@@ -106,8 +107,9 @@ TEST(AccuracyRegression, PerspectiveYawedWalkWithRaisedArms) {
   synth.yaw_deg = 15;
   synth.arm_angle_deg = 45;
   synth.seed = 7;
-  // Measured: 2D mean 3.06 %, p95 10.80 %, PA-MPJPE 114.9 mm (first frame 3.31 %, MPJPE 149.1 mm).
-  ExpectWithin(synth, {.err2d_mean_pct = 3.7, .err2d_p95_pct = 13.0, .pa_mpjpe_mm = 138});
+  // Measured: 2D mean 1.67 %, p95 4.08 %, PA-MPJPE 71.4 mm (first frame 3.31 %, MPJPE 112.2 mm); with
+  // the T-pose snap 3.06 %, 10.80 %, 114.9 mm.
+  ExpectWithin(synth, {.err2d_mean_pct = 2.0, .err2d_p95_pct = 4.9, .pa_mpjpe_mm = 86});
 }
 
 }  // namespace

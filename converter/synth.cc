@@ -381,6 +381,7 @@ Status SynthOptions::Check() const {
   if (hold_frames < 0 || blend_frames < 0) return usage("--hold and --blend must not be negative");
   if (!(fps > 0 && fps <= 1000)) return usage("--fps must be in 0..1000");
   if (max_frames < 0) return usage("--frames must not be negative");
+  if (skip_frames < -1) return usage("--skip must be -1 (auto) or more");
   if (!(figure_fill > 0.1 && figure_fill <= 1)) return usage("figure fill must be 0.1-1 of the image height");
   return {};
 }
@@ -415,6 +416,42 @@ SynthCamera MakeSynthCamera(const SynthOptions& options) {
   return camera;
 }
 
+int LeadingReferenceFrames(const Take& mocap) {
+  const Animation& a = mocap.animation;
+  constexpr int kCompared = 10;  // steps after the first that real motion continues smoothly into
+  if (a.frame_count < 3) return 0;
+  double lowest_m = 0, highest_m = 0;  // the rest pose's vertical extent: any rig, Y up
+  for (const glm::vec3& p : RestJointPositions(mocap.skeleton)) lowest_m = std::min(lowest_m, double(p.y)), highest_m = std::max(highest_m, double(p.y));
+  const double height_m = highest_m - lowest_m;
+  const int last = std::min(a.frame_count - 1, kCompared + 1);
+  std::vector<std::vector<glm::vec3>> positions;
+  for (int f = 0; f <= last; ++f) positions.push_back(FramePositions(mocap.skeleton, a, f));
+  for (size_t j = 0; j < positions[0].size(); ++j) {
+    const double first_m = glm::length(D(positions[1][j] - positions[0][j]));
+    double next_m = 0;
+    for (int f = 1; f < last; ++f) next_m = std::max(next_m, double(glm::length(D(positions[f + 1][j] - positions[f][j]))));
+    if (first_m > 0.06 * height_m && first_m > 4 * next_m) return 1;
+  }
+  return 0;
+}
+
+namespace {
+
+// The animation without its first `frames` frames.
+Animation DropLeadingFrames(Animation a, int frames, int joints) {
+  frames = std::clamp(frames, 0, std::max(0, a.frame_count - 1));  // keep at least one frame
+  a.frame_count -= frames;
+  a.root_translations_m.erase(a.root_translations_m.begin(), a.root_translations_m.begin() + frames);
+  a.local_rotations.erase(a.local_rotations.begin(), a.local_rotations.begin() + static_cast<ptrdiff_t>(frames) * joints);
+  if (!a.local_translations_m.empty()) {
+    a.local_translations_m.erase(a.local_translations_m.begin(),
+                                 a.local_translations_m.begin() + static_cast<ptrdiff_t>(frames) * joints);
+  }
+  return a;
+}
+
+}  // namespace
+
 Expected<Take> MakeSynthTake(const Take& mocap, const SynthOptions& options) {
   if (auto status = options.Check(); !status) return std::unexpected(status.error());
   if (mocap.animation.frame_count == 0) return MakeError(ErrorKind::kInput, "the mocap has no frames");
@@ -430,8 +467,10 @@ Expected<Take> MakeSynthTake(const Take& mocap, const SynthOptions& options) {
   }
   Symmetrize(&take.skeleton);
 
-  // The mocap turned to face +Z at its first frame, scaled, at the output rate.
-  Animation motion = source->animation;
+  // The mocap (without a leading reference pose) turned to face +Z at its first frame, scaled, at the
+  // output rate.
+  const int skip = options.skip_frames >= 0 ? options.skip_frames : LeadingReferenceFrames(*source);
+  Animation motion = DropLeadingFrames(source->animation, skip, source->skeleton.JointCount());
   motion.local_translations_m.clear();  // the body model's bones are rigid
   const glm::dvec3 forward = BodyForward(FramePositions(source->skeleton, motion, 0));
   const glm::quat turn = glm::angleAxis(static_cast<float>(-std::atan2(forward.x, forward.z)), glm::vec3(0, 1, 0));

@@ -33,6 +33,9 @@ struct SynthOptions {
   double arm_angle_deg = 20;       // start pose: arms this far from the body (10 hanging, 90 T-pose)
   int hold_frames = 8;             // frames of the symmetric frontal start pose
   int blend_frames = 10;           // frames blending the start pose into the mocap's first frame
+  // Mocap frames dropped before anything else; -1 (auto) drops a leading reference pose
+  // (LeadingReferenceFrames), which would otherwise be blended into and then left in one frame.
+  int skip_frames = -1;
   double fps = 30;                 // output frame rate; the mocap is resampled to it
   int max_frames = 0;              // 0 = every frame
   unsigned seed = 1;               // textures, background and noise
@@ -61,9 +64,16 @@ struct SynthCamera {
 
 SynthCamera MakeSynthCamera(const SynthOptions& options);
 
+// How many leading frames of a mocap take are a reference pose rather than motion: 1 when a joint moves
+// more than 6 % of the rest pose's height from frame 0 to frame 1 and more than 4x its largest step over the
+// next 10 frames, else 0. CMU's BVH conversions (cgspeed) start with such a T-pose frame; rendered, the
+// figure would snap from it to the motion in one frame (70-100 px at the hands), which no video shows.
+int LeadingReferenceFrames(const Take& mocap);
+
 // The body-model take to render: mocap of any known rig (retarget.h) scaled to the subject's height,
 // turned to face +Z with the abdomen at x = z = 0 and the floor at y = 0, resampled to options.fps,
-// after `hold_frames` of a symmetric standing pose and `blend_frames` blending into the mocap.
+// after `hold_frames` of a symmetric standing pose and `blend_frames` blending into the mocap (without its
+// first `skip_frames`).
 // Bone lengths are the mocap's (left and right averaged) and constant over the clip.
 Expected<Take> MakeSynthTake(const Take& mocap, const SynthOptions& options);
 

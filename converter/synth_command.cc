@@ -80,6 +80,7 @@ Status RunSynth(SynthCommandOptions& command) {
 
   Expected<Take> mocap = ImportFile(command.mocap_path, ImportOptions{});
   if (!mocap) return std::unexpected(mocap.error());
+  if (options.skip_frames < 0) options.skip_frames = LeadingReferenceFrames(*mocap);  // to report it
   Expected<Take> take = MakeSynthTake(*mocap, options);
   if (!take) return std::unexpected(WithContext(take.error(), command.mocap_path + ": "));
   Expected<cv::Mat> background = LoadBackground(command.background_image_path, options);
@@ -118,9 +119,9 @@ Status RunSynth(SynthCommandOptions& command) {
   if (auto status = WriteSynthTruth(truth, out); !status) return std::unexpected(WithContext(status.error(), truth_path.string() + ": "));
   out.close();
   if (!out) return MakeError(ErrorKind::kOutput, fmt::format("cannot write {}", truth_path.string()));
-  std::printf("%s: %zu frames %dx%d at %g fps (%d start, %d blend); truth %s\n", video_path.string().c_str(),
-              truth.joints_in_world_m.size(), options.width_px, options.height_px, options.fps, options.hold_frames,
-              options.blend_frames, truth_path.string().c_str());
+  std::printf("%s: %zu frames %dx%d at %g fps (%d start, %d blend, %d mocap frames skipped); truth %s\n",
+              video_path.string().c_str(), truth.joints_in_world_m.size(), options.width_px, options.height_px,
+              options.fps, options.hold_frames, options.blend_frames, options.skip_frames, truth_path.string().c_str());
   return {};
 }
 
@@ -141,6 +142,9 @@ void AddSynthCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--arm-angle", o.arm_angle_deg, "Start pose: arms from the body, degrees (10 hanging, 90 T-pose)")->capture_default_str();
   cmd->add_option("--hold", o.hold_frames, "Frames of the symmetric standing start pose")->capture_default_str();
   cmd->add_option("--blend", o.blend_frames, "Frames blending the start pose into the mocap")->capture_default_str();
+  cmd->add_option("--skip", o.skip_frames,
+                  "Mocap frames to drop first; -1 drops a leading reference pose (CMU's T-pose frame)")
+      ->capture_default_str();
   cmd->add_option("--fps", o.fps, "Output frame rate (the mocap is resampled)")->capture_default_str();
   cmd->add_option("--frames", o.max_frames, "Write at most this many frames (0 = all)")->capture_default_str();
   cmd->add_option("--seed", o.seed, "Seed of textures, room and noise")->capture_default_str();

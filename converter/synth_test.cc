@@ -217,6 +217,48 @@ TEST(Synth, MocapIsTurnedToFaceTheCameraAndScaled) {
   }
 }
 
+// The largest distance any joint moves from one frame of the take to the next, from frame `first` on,
+// metres.
+double LargestStepM(const Take& take, int first) {
+  const std::vector<glm::vec3> p = AllJointPositions(take.skeleton, take.animation);
+  double largest = 0;
+  for (int f = first + 1; f < take.animation.frame_count; ++f) {
+    for (int j = 0; j < kJointCount; ++j) {
+      largest = std::max(largest, double(glm::length(p[f * kJointCount + j] - p[(f - 1) * kJointCount + j])));
+    }
+  }
+  return largest;
+}
+
+// CMU's BVH conversions start with a T-pose frame before the motion.
+Take WithLeadingTPose(Take take) {
+  Animation& a = take.animation;
+  a.root_translations_m.insert(a.root_translations_m.begin(), a.root_translations_m.front());
+  a.local_rotations.insert(a.local_rotations.begin(), kJointCount, glm::quat(1, 0, 0, 0));
+  ++a.frame_count;
+  return take;
+}
+
+TEST(Synth, ALeadingReferencePoseIsDroppedNotBlendedInto) {
+  const Take motion = testing::SmoothRandomBodyTake(24, 0.35, /*seed=*/5);
+  const Take with_t_pose = WithLeadingTPose(motion);
+  EXPECT_EQ(LeadingReferenceFrames(motion), 0);
+  EXPECT_EQ(LeadingReferenceFrames(with_t_pose), 1);
+
+  const SynthOptions options = SmallClipOptions();
+  const Take plain = MakeSynthTake(motion, options).value();
+  const Take dropped = MakeSynthTake(with_t_pose, options).value();
+  EXPECT_EQ(dropped.animation.frame_count, plain.animation.frame_count);
+  const int mocap_start = options.hold_frames + options.blend_frames;
+  EXPECT_NEAR(LargestStepM(dropped, 0), LargestStepM(plain, 0), 1e-4);
+  EXPECT_NEAR(LargestStepM(dropped, mocap_start), LargestStepM(plain, mocap_start), 1e-4);
+  // Kept (--skip 0), the figure blends into the T-pose and snaps from it to the motion in one frame.
+  SynthOptions keep = options;
+  keep.skip_frames = 0;
+  const Take snapped = MakeSynthTake(with_t_pose, keep).value();
+  EXPECT_GT(LargestStepM(snapped, mocap_start), 5 * LargestStepM(plain, mocap_start));
+}
+
 TEST(Synth, TruthRoundTripsThroughJson) {
   SynthOptions options = SmallClipOptions();
   SynthTruth truth = MakeSynthTruthHeader(options, MakeSynthCamera(options));
