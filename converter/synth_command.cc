@@ -2,6 +2,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <memory>
 
 #include <fmt/format.h>
@@ -11,6 +12,7 @@
 
 #include "converter/commands.h"
 #include "converter/synth.h"
+#include "exporters/atomic_file.h"
 #include "exporters/registry.h"
 
 namespace vid2rig {
@@ -40,22 +42,33 @@ Status ParseSize(const std::string& text, SynthOptions* options) {
   return {};
 }
 
-Expected<cv::VideoWriter> OpenVideo(const fs::path& path, const SynthOptions& options) {
+// The codecs to try for a video file, best first, by its extension.
+Expected<std::vector<int>> VideoCodecs(const fs::path& path) {
   std::string extension = path.extension().string();
   for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   // H.264 where OpenCV's FFmpeg has it (sharper texture at the same size), else MPEG-4 part 2.
-  std::vector<int> fourccs;
   if (extension == ".mp4" || extension == ".m4v" || extension == ".mov") {
-    fourccs = {cv::VideoWriter::fourcc('a', 'v', 'c', '1'), cv::VideoWriter::fourcc('m', 'p', '4', 'v')};
+    return std::vector<int>{cv::VideoWriter::fourcc('a', 'v', 'c', '1'), cv::VideoWriter::fourcc('m', 'p', '4', 'v')};
   }
-  if (extension == ".avi") fourccs = {cv::VideoWriter::fourcc('M', 'J', 'P', 'G')};
-  if (fourccs.empty()) return MakeError(ErrorKind::kUsage, fmt::format("{}: the video must be .mp4, .mov or .avi", path.string()));
+  if (extension == ".avi") return std::vector<int>{cv::VideoWriter::fourcc('M', 'J', 'P', 'G')};
+  return MakeError(ErrorKind::kUsage, fmt::format("{}: the video must be .mp4, .mov or .avi", path.string()));
+}
+
+// A file being written under a temporary name (WriteAtomically); messages name its destination.
+struct PendingFile {
+  fs::path temporary;
+  fs::path destination;
+};
+
+Expected<cv::VideoWriter> OpenVideo(const PendingFile& file, const SynthOptions& options) {
+  Expected<std::vector<int>> fourccs = VideoCodecs(file.destination);
+  if (!fourccs) return std::unexpected(fourccs.error());
   cv::VideoWriter writer;
-  for (int fourcc : fourccs) {
-    if (writer.open(path.string(), fourcc, options.fps, cv::Size(options.width_px, options.height_px))) break;
+  for (int fourcc : *fourccs) {
+    if (writer.open(file.temporary.string(), fourcc, options.fps, cv::Size(options.width_px, options.height_px))) break;
   }
-  if (!writer.isOpened()) return MakeError(ErrorKind::kOutput, fmt::format("cannot write video {}", path.string()));
-  if (fourccs.size() == 1) writer.set(cv::VIDEOWRITER_PROP_QUALITY, 95);
+  if (!writer.isOpened()) return MakeError(ErrorKind::kOutput, fmt::format("cannot write video {}", file.destination.string()));
+  if (fourccs->size() == 1) writer.set(cv::VIDEOWRITER_PROP_QUALITY, 95);
   return writer;
 }
 
@@ -65,6 +78,46 @@ Expected<cv::Mat> LoadBackground(const std::string& path, const SynthOptions& op
   if (image.empty()) return MakeError(ErrorKind::kInput, fmt::format("{}: cannot read the background image", path));
   cv::resize(image, image, cv::Size(options.width_px, options.height_px), 0, 0, cv::INTER_AREA);
   return image;
+}
+
+// Renders the take to the video, its truth and (when plate.temporary is not empty) the empty scene.
+Status RenderFiles(const Take& take, const SynthRenderer& renderer, const SynthOptions& options,
+                   const PendingFile& video_file, const PendingFile& truth_file, const PendingFile& plate,
+                   size_t* frames) {
+  if (!plate.temporary.empty() && !cv::imwrite(plate.temporary.string(), renderer.BackgroundPlate())) {
+    return MakeError(ErrorKind::kOutput, fmt::format("cannot write the background plate {}", plate.destination.string()));
+  }
+  Expected<cv::VideoWriter> video = OpenVideo(video_file, options);
+  if (!video) return std::unexpected(video.error());
+  SynthTruth truth = MakeSynthTruthHeader(options, renderer.camera());
+  const SynthCamera& camera = renderer.camera();
+  int frames_too_near = 0;  // perspective: the subject walked up to (or past) the camera
+  const Status rendered = RenderSynthTake(take, renderer, [&](const SynthFrame& frame) -> Status {
+    video->write(frame.image_bgr);
+    bool too_near = false;
+    for (const glm::vec3& joint : frame.joints_in_world_m) {
+      too_near = too_near || (camera.kind == SynthCameraKind::kPerspective &&
+                              camera.distance_m - camera.CameraFromWorld(glm::dvec3(joint)).z < 0.5);
+    }
+    frames_too_near += too_near ? 1 : 0;
+    truth.joints_in_image_px.push_back(frame.joints_in_image_px);
+    truth.joints_in_world_m.push_back(frame.joints_in_world_m);
+    return {};
+  });
+  video->release();
+  if (!rendered) return rendered;
+  if (frames_too_near > 0) {
+    std::fprintf(stderr, "vid2rig: warning: in %d frames the subject is within 0.5 m of the camera (or behind it); "
+                         "use a larger --distance or --frames\n", frames_too_near);
+  }
+  const std::string truth_name = truth_file.destination.string();
+  std::ofstream out(truth_file.temporary);
+  if (!out) return MakeError(ErrorKind::kOutput, fmt::format("cannot write {}", truth_name));
+  if (auto status = WriteSynthTruth(truth, out); !status) return std::unexpected(WithContext(status.error(), truth_name + ": "));
+  out.close();
+  if (!out) return MakeError(ErrorKind::kOutput, fmt::format("cannot write {}", truth_name));
+  *frames = truth.joints_in_world_m.size();
+  return {};
 }
 
 Status RunSynth(SynthCommandOptions& command) {
@@ -85,43 +138,29 @@ Status RunSynth(SynthCommandOptions& command) {
   if (!take) return std::unexpected(WithContext(take.error(), command.mocap_path + ": "));
   Expected<cv::Mat> background = LoadBackground(command.background_image_path, options);
   if (!background) return std::unexpected(background.error());
+  if (auto codecs = VideoCodecs(video_path); !codecs) return std::unexpected(codecs.error());
 
+  // The video, the truth and the plate are written under temporary names and renamed into place only when
+  // all three succeeded, so a failure leaves no partial file and keeps the old ones.
   const SynthRenderer renderer(options, *background);
-  if (!command.background_plate_path.empty() && !cv::imwrite(command.background_plate_path, renderer.BackgroundPlate())) {
-    return MakeError(ErrorKind::kOutput, fmt::format("cannot write the background plate {}", command.background_plate_path));
-  }
-  Expected<cv::VideoWriter> video = OpenVideo(video_path, options);
-  if (!video) return std::unexpected(video.error());
-  SynthTruth truth = MakeSynthTruthHeader(options, renderer.camera());
-  const SynthCamera& camera = renderer.camera();
-  int frames_too_near = 0;  // perspective: the subject walked up to (or past) the camera
-  const Status rendered = RenderSynthTake(*take, renderer, [&](const SynthFrame& frame) -> Status {
-    video->write(frame.image_bgr);
-    bool too_near = false;
-    for (const glm::vec3& joint : frame.joints_in_world_m) {
-      too_near = too_near || (camera.kind == SynthCameraKind::kPerspective &&
-                              camera.distance_m - camera.CameraFromWorld(glm::dvec3(joint)).z < 0.5);
-    }
-    frames_too_near += too_near ? 1 : 0;
-    truth.joints_in_image_px.push_back(frame.joints_in_image_px);
-    truth.joints_in_world_m.push_back(frame.joints_in_world_m);
-    return {};
+  const fs::path plate_path(command.background_plate_path);
+  const auto with_plate = [&](const std::function<Status(const fs::path&)>& body) -> Status {
+    if (plate_path.empty()) return body({});
+    return WriteAtomically(plate_path, body);
+  };
+  size_t frames = 0;
+  const Status written = WriteAtomically(video_path, [&](const fs::path& video_temporary) {
+    return WriteAtomically(truth_path, [&](const fs::path& truth_temporary) {
+      return with_plate([&](const fs::path& plate_temporary) {
+        return RenderFiles(*take, renderer, options, {video_temporary, video_path}, {truth_temporary, truth_path},
+                           {plate_temporary, plate_path}, &frames);
+      });
+    });
   });
-  video->release();
-  if (!rendered) return rendered;
-
-  if (frames_too_near > 0) {
-    std::fprintf(stderr, "vid2rig: warning: in %d frames the subject is within 0.5 m of the camera (or behind it); "
-                         "use a larger --distance or --frames\n", frames_too_near);
-  }
-  std::ofstream out(truth_path);
-  if (!out) return MakeError(ErrorKind::kOutput, fmt::format("cannot write {}", truth_path.string()));
-  if (auto status = WriteSynthTruth(truth, out); !status) return std::unexpected(WithContext(status.error(), truth_path.string() + ": "));
-  out.close();
-  if (!out) return MakeError(ErrorKind::kOutput, fmt::format("cannot write {}", truth_path.string()));
+  if (!written) return written;
   std::printf("%s: %zu frames %dx%d at %g fps (%d start, %d blend, %d mocap frames skipped); truth %s\n",
-              video_path.string().c_str(), truth.joints_in_world_m.size(), options.width_px, options.height_px,
-              options.fps, options.hold_frames, options.blend_frames, options.skip_frames, truth_path.string().c_str());
+              video_path.string().c_str(), frames, options.width_px, options.height_px, options.fps,
+              options.hold_frames, options.blend_frames, options.skip_frames, truth_path.string().c_str());
   return {};
 }
 

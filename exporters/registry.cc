@@ -1,7 +1,6 @@
 #include "exporters/registry.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cctype>
 #include <fstream>
 #include <sstream>
@@ -9,8 +8,8 @@
 #include <system_error>
 
 #include <fmt/format.h>
-#include <unistd.h>
 
+#include "exporters/atomic_file.h"
 #include "exporters/bvh.h"
 #include "exporters/fbx.h"
 #include "exporters/gltf.h"
@@ -72,39 +71,19 @@ const ImporterEntry* FindImporterByExtension(std::string_view extension) {
 
 Status ExportFile(const ExporterEntry& exporter, const Take& take, const ExportOptions& options,
                   const std::filesystem::path& path) {
-  namespace fs = std::filesystem;
-  const fs::path directory = path.has_parent_path() ? path.parent_path() : fs::path(".");
-  std::error_code ec;
-  if (!fs::is_directory(directory, ec)) {
-    return MakeError(ErrorKind::kOutput,
-                     fmt::format("cannot write {}: folder {} does not exist", path.string(), directory.string()));
-  }
-  if (fs::is_directory(path, ec)) {
-    return MakeError(ErrorKind::kOutput, fmt::format("cannot write {}: it is a folder", path.string()));
-  }
-  // The temporary sits beside the target so the final rename stays on one file system (atomic).
-  static std::atomic<int> counter{0};
-  const fs::path temporary =
-      directory / fmt::format(".{}.{}-{}.tmp", path.filename().string(), getpid(), counter++);
-  Status status;
-  {
+  return WriteAtomically(path, [&](const std::filesystem::path& temporary) -> Status {
     std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
     if (!out) {
-      return MakeError(ErrorKind::kOutput,
-                       fmt::format("cannot write {}: folder {} is not writable", path.string(), directory.string()));
+      return MakeError(ErrorKind::kOutput, fmt::format("cannot write {}: folder {} is not writable", path.string(),
+                                                       temporary.parent_path().string()));
     }
-    status = exporter.write(take, options, out);
+    Status status = exporter.write(take, options, out);
     out.flush();
     if (status && !out) {
       status = MakeError(ErrorKind::kOutput, fmt::format("cannot write {}: disk full or I/O error", path.string()));
     }
-  }
-  if (status) {
-    fs::rename(temporary, path, ec);
-    if (ec) status = MakeError(ErrorKind::kOutput, fmt::format("cannot write {}: {}", path.string(), ec.message()));
-  }
-  if (!status) fs::remove(temporary, ec);
-  return status;
+    return status;
+  });
 }
 
 Expected<Take> ImportFile(const std::filesystem::path& path, const ImportOptions& options) {

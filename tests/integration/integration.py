@@ -410,7 +410,7 @@ def fbx_without_blender(ctx):
 
 def cli_refusals(ctx):
     """Bad input gets one clear line on stderr and its documented exit code; nothing is written, and an
-    existing output is never destroyed (docs/errors.md)."""
+    existing output is never destroyed (docs/errors.md), by convert or synth."""
     bvh = ctx.body_model_bvh()
     ffmpeg = ctx.tool("ffmpeg")
     empty_video = ctx.out("empty-room.mp4")  # a clip with nobody in it
@@ -439,9 +439,18 @@ def cli_refusals(ctx):
         ("clip longer than --max-frames", [empty_video, "-o", precious, "--max-frames", "4"], 3),
         ("frames larger than --max-size", [empty_video, "-o", precious, "--max-size", "200"], 3),
     ]
+    # synth: the video, truth and plate are all written or none is.
+    precious_video = ctx.out("precious.mp4")
+    with open(precious_video, "w") as f:
+        f.write("precious\n")
+    synth_cases = [
+        ("synth: missing truth folder", [bvh, "-o", precious_video, "--truth", ctx.out("nowhere/t.json"),
+                                         "--background-plate", ctx.out("a.png"), "--frames", "3"], 5),
+        ("synth: unknown video format", [bvh, "-o", ctx.out("a.mkv"), "--frames", "3"], 2),
+    ]
     hints = {"clip longer than --max-frames": "--max-frames", "frames larger than --max-size": "--max-size"}
-    for label, args, code in cases:
-        result = ctx.run([ctx.vid2rig, "convert", *args], check=False, timeout=120)
+    for command, (label, args, code) in [("convert", c) for c in cases] + [("synth", c) for c in synth_cases]:
+        result = ctx.run([ctx.vid2rig, command, *args], check=False, timeout=120)
         lines = [l for l in result.stderr.splitlines() if l.strip()]
         if result.returncode != code:
             ctx.fail(f"{label}: exit {result.returncode}, expected {code}", lines[-3:])
@@ -452,8 +461,9 @@ def cli_refusals(ctx):
     left = [n for n in os.listdir(ctx.work_dir) if n.startswith(("a.", ".a.", ".precious"))]
     if left:
         ctx.fail(f"failed conversions left {', '.join(left)} behind")
-    if open(precious).read() != "precious\n":
-        ctx.fail("a failed conversion destroyed an existing output file")
+    for path in (precious, precious_video):
+        if open(path).read() != "precious\n":
+            ctx.fail(f"a failed command destroyed the existing {os.path.basename(path)}")
 
 
 def truncated_video(ctx):
