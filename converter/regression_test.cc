@@ -95,7 +95,7 @@ SynthOptions SmallClip(int frames) {
 TEST(AccuracyRegression, OrthographicFrontalWalk) {
   SynthOptions synth = SmallClip(60);
   synth.arm_angle_deg = 20;
-  // Measured: 2D mean 1.36 %, p95 3.84 %, PA-MPJPE 71.1 mm (first frame 3.85 %, MPJPE 109.2 mm). Until
+  // Measured: 2D mean 1.39 %, p95 3.76 %, PA-MPJPE 71.0 mm (first frame 3.78 %, MPJPE 107.1 mm). Until
   // synth dropped CMU's leading T-pose frame, the clip snapped out of it: 2.50 %, 9.40 %, 98.8 mm.
   ExpectWithin(synth, {.err2d_mean_pct = 1.65, .err2d_p95_pct = 4.6, .pa_mpjpe_mm = 86});
 }
@@ -107,7 +107,7 @@ TEST(AccuracyRegression, PerspectiveYawedWalkWithRaisedArms) {
   synth.yaw_deg = 15;
   synth.arm_angle_deg = 45;
   synth.seed = 7;
-  // Measured: 2D mean 1.67 %, p95 4.08 %, PA-MPJPE 71.4 mm (first frame 3.31 %, MPJPE 112.2 mm); with
+  // Measured: 2D mean 1.70 %, p95 3.95 %, PA-MPJPE 72.1 mm (first frame 3.26 %, MPJPE 111.3 mm); with
   // the T-pose snap 3.06 %, 10.80 %, 114.9 mm.
   ExpectWithin(synth, {.err2d_mean_pct = 2.0, .err2d_p95_pct = 4.9, .pa_mpjpe_mm = 86});
 }

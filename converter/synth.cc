@@ -437,9 +437,8 @@ int LeadingReferenceFrames(const Take& mocap) {
 
 namespace {
 
-// The animation without its first `frames` frames.
+// The animation without its first `frames` (0 <= frames < frame_count) frames.
 Animation DropLeadingFrames(Animation a, int frames, int joints) {
-  frames = std::clamp(frames, 0, std::max(0, a.frame_count - 1));  // keep at least one frame
   a.frame_count -= frames;
   a.root_translations_m.erase(a.root_translations_m.begin(), a.root_translations_m.begin() + frames);
   a.local_rotations.erase(a.local_rotations.begin(), a.local_rotations.begin() + static_cast<ptrdiff_t>(frames) * joints);
@@ -455,7 +454,15 @@ Animation DropLeadingFrames(Animation a, int frames, int joints) {
 Expected<Take> MakeSynthTake(const Take& mocap, const SynthOptions& options) {
   if (auto status = options.Check(); !status) return std::unexpected(status.error());
   if (mocap.animation.frame_count == 0) return MakeError(ErrorKind::kInput, "the mocap has no frames");
-  Expected<Take> source = body::IsBodyModel(mocap.skeleton) ? Expected<Take>(mocap) : RetargetToBodyModel(mocap);
+  // Dropped before retargeting, whose rotations follow on from the frame before (hinge axes, hemispheres).
+  const int skip = options.skip_frames >= 0 ? options.skip_frames : LeadingReferenceFrames(mocap);
+  if (skip >= mocap.animation.frame_count) {
+    return MakeError(ErrorKind::kUsage, fmt::format("--skip {} leaves none of the mocap's {} frames", skip,
+                                                    mocap.animation.frame_count));
+  }
+  Take trimmed = mocap;
+  trimmed.animation = DropLeadingFrames(mocap.animation, skip, mocap.skeleton.JointCount());
+  Expected<Take> source = body::IsBodyModel(trimmed.skeleton) ? Expected<Take>(std::move(trimmed)) : RetargetToBodyModel(trimmed);
   if (!source) return std::unexpected(source.error());
   Take take;
   take.subject_height_m = options.subject_height_m;
@@ -467,10 +474,8 @@ Expected<Take> MakeSynthTake(const Take& mocap, const SynthOptions& options) {
   }
   Symmetrize(&take.skeleton);
 
-  // The mocap (without a leading reference pose) turned to face +Z at its first frame, scaled, at the
-  // output rate.
-  const int skip = options.skip_frames >= 0 ? options.skip_frames : LeadingReferenceFrames(*source);
-  Animation motion = DropLeadingFrames(source->animation, skip, source->skeleton.JointCount());
+  // The mocap turned to face +Z at its first frame, scaled, at the output rate.
+  Animation motion = source->animation;
   motion.local_translations_m.clear();  // the body model's bones are rigid
   const glm::dvec3 forward = BodyForward(FramePositions(source->skeleton, motion, 0));
   const glm::quat turn = glm::angleAxis(static_cast<float>(-std::atan2(forward.x, forward.z)), glm::vec3(0, 1, 0));

@@ -64,10 +64,12 @@ struct SynthCamera {
 
 SynthCamera MakeSynthCamera(const SynthOptions& options);
 
-// How many leading frames of a mocap take are a reference pose rather than motion: 1 when a joint moves
-// more than 6 % of the rest pose's height from frame 0 to frame 1 and more than 4x its largest step over the
-// next 10 frames, else 0. CMU's BVH conversions (cgspeed) start with such a T-pose frame; rendered, the
-// figure would snap from it to the motion in one frame (70-100 px at the hands), which no video shows.
+// How many leading frames of a mocap take (any rig, Y up) are a reference pose rather than motion: 1 when a
+// joint moves more than 6 % of the rest pose's height from frame 0 to frame 1 and more than 4x its largest
+// step over the next 10 frames, else 0. CMU's BVH conversions (cgspeed) start with such a T-pose frame;
+// rendered, the figure would snap from it to the motion in one frame (70-100 px at the hands), which no
+// video shows. Two reference frames in a row, or a clip whose motion is as fast as the snap, are not
+// detected: `SynthOptions::skip_frames` (`--skip`) says how many to drop.
 int LeadingReferenceFrames(const Take& mocap);
 
 // The body-model take to render: mocap of any known rig (retarget.h) scaled to the subject's height,

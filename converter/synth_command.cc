@@ -4,6 +4,8 @@
 #include <fstream>
 #include <functional>
 #include <memory>
+#include <span>
+#include <vector>
 
 #include <fmt/format.h>
 #include <opencv2/imgcodecs.hpp>
@@ -106,6 +108,14 @@ Status RenderFiles(const Take& take, const SynthRenderer& renderer, const SynthO
   });
   video->release();
   if (!rendered) return rendered;
+  // The writer reports no errors: read the count back (a full disk truncates the file).
+  const cv::VideoCapture check(video_file.temporary.string(), cv::CAP_FFMPEG);
+  const auto written = static_cast<size_t>(std::max(0.0, check.get(cv::CAP_PROP_FRAME_COUNT)));
+  if (written != truth.joints_in_world_m.size()) {
+    return MakeError(ErrorKind::kOutput, fmt::format("cannot write video {}: {} of {} frames written (disk full?)",
+                                                     video_file.destination.string(), written,
+                                                     truth.joints_in_world_m.size()));
+  }
   if (frames_too_near > 0) {
     std::fprintf(stderr, "vid2rig: warning: in %d frames the subject is within 0.5 m of the camera (or behind it); "
                          "use a larger --distance or --frames\n", frames_too_near);
@@ -117,6 +127,20 @@ Status RenderFiles(const Take& take, const SynthRenderer& renderer, const SynthO
   out.close();
   if (!out) return MakeError(ErrorKind::kOutput, fmt::format("cannot write {}", truth_name));
   *frames = truth.joints_in_world_m.size();
+  return {};
+}
+
+// An output naming an input (the mocap or the background image) would destroy it.
+Status RefuseOverwritingInputs(const SynthCommandOptions& command, const std::vector<fs::path>& outputs) {
+  std::error_code ec;
+  for (const std::string& input : {command.mocap_path, command.background_image_path}) {
+    if (input.empty()) continue;
+    for (const fs::path& output : outputs) {
+      if (fs::weakly_canonical(input, ec) == fs::weakly_canonical(output, ec)) {
+        return MakeError(ErrorKind::kUsage, fmt::format("{} is both an input and an output", output.string()));
+      }
+    }
+  }
   return {};
 }
 
@@ -140,25 +164,29 @@ Status RunSynth(SynthCommandOptions& command) {
   if (!background) return std::unexpected(background.error());
   if (auto codecs = VideoCodecs(video_path); !codecs) return std::unexpected(codecs.error());
 
-  // The video, the truth and the plate are written under temporary names and renamed into place only when
-  // all three succeeded, so a failure leaves no partial file and keeps the old ones.
-  const SynthRenderer renderer(options, *background);
+  // The video, the truth and the plate are written under temporary names and renamed into place together
+  // only when all three succeeded (WriteAtomically), so a failure leaves no partial file and keeps the old
+  // ones.
   const fs::path plate_path(command.background_plate_path);
-  const auto with_plate = [&](const std::function<Status(const fs::path&)>& body) -> Status {
-    if (plate_path.empty()) return body({});
-    return WriteAtomically(plate_path, body);
-  };
+  std::vector<fs::path> outputs = {video_path, truth_path};
+  if (!plate_path.empty()) outputs.push_back(plate_path);
+  if (auto status = RefuseOverwritingInputs(command, outputs); !status) return status;
+  if (!plate_path.empty() && !cv::haveImageWriter(plate_path.string())) {
+    return MakeError(ErrorKind::kUsage, fmt::format("{}: the plate must be an image (.png)", plate_path.string()));
+  }
+  const SynthRenderer renderer(options, *background);
   size_t frames = 0;
-  const Status written = WriteAtomically(video_path, [&](const fs::path& video_temporary) {
-    return WriteAtomically(truth_path, [&](const fs::path& truth_temporary) {
-      return with_plate([&](const fs::path& plate_temporary) {
-        return RenderFiles(*take, renderer, options, {video_temporary, video_path}, {truth_temporary, truth_path},
-                           {plate_temporary, plate_path}, &frames);
-      });
-    });
+  const Status written = WriteAtomically(outputs, [&](std::span<const fs::path> temporaries) -> Status {
+    const PendingFile plate = plate_path.empty() ? PendingFile{} : PendingFile{temporaries[2], plate_path};
+    try {
+      return RenderFiles(*take, renderer, options, {temporaries[0], video_path}, {temporaries[1], truth_path}, plate,
+                         &frames);
+    } catch (const cv::Exception& e) {
+      return MakeError(ErrorKind::kOutput, fmt::format("cannot write {}: {}", video_path.string(), e.err));
+    }
   });
   if (!written) return written;
-  std::printf("%s: %zu frames %dx%d at %g fps (%d start, %d blend, %d mocap frames skipped); truth %s\n",
+  std::printf("%s: %zu frames %dx%d at %g fps (%d start, %d blend, mocap frames skipped: %d); truth %s\n",
               video_path.string().c_str(), frames, options.width_px, options.height_px, options.fps,
               options.hold_frames, options.blend_frames, options.skip_frames, truth_path.string().c_str());
   return {};

@@ -257,6 +257,12 @@ TEST(Synth, ALeadingReferencePoseIsDroppedNotBlendedInto) {
   keep.skip_frames = 0;
   const Take snapped = MakeSynthTake(with_t_pose, keep).value();
   EXPECT_GT(LargestStepM(snapped, mocap_start), 5 * LargestStepM(plain, mocap_start));
+  // Skipping the whole mocap is refused, not clamped.
+  SynthOptions all = options;
+  all.skip_frames = with_t_pose.animation.frame_count;
+  const Expected<Take> none = MakeSynthTake(with_t_pose, all);
+  ASSERT_FALSE(none);
+  EXPECT_EQ(none.error().kind, ErrorKind::kUsage);
 }
 
 TEST(Synth, TruthRoundTripsThroughJson) {

@@ -1,16 +1,19 @@
 #include "exporters/atomic_file.h"
 
 #include <atomic>
+#include <string>
 #include <system_error>
+#include <vector>
 
 #include <fmt/format.h>
 #include <unistd.h>
 
 namespace vid2rig {
+namespace {
 
-Status WriteAtomically(const std::filesystem::path& path,
-                       const std::function<Status(const std::filesystem::path& temporary)>& write) {
-  namespace fs = std::filesystem;
+namespace fs = std::filesystem;
+
+Status CheckTarget(const fs::path& path) {
   const fs::path directory = path.has_parent_path() ? path.parent_path() : fs::path(".");
   std::error_code ec;
   if (!fs::is_directory(directory, ec)) {
@@ -20,16 +23,76 @@ Status WriteAtomically(const std::filesystem::path& path,
   if (fs::is_directory(path, ec)) {
     return MakeError(ErrorKind::kOutput, fmt::format("cannot write {}: it is a folder", path.string()));
   }
+  return {};
+}
+
+// A hidden name beside `path`, unique in this process; `tag` tells temporaries from backups.
+fs::path Beside(const fs::path& path, const char* tag) {
   static std::atomic<int> counter{0};
-  const fs::path temporary = directory / fmt::format(".{}.{}-{}.tmp{}", path.filename().string(), getpid(),
-                                                     counter++, path.extension().string());
-  Status status = write(temporary);
-  if (status) {
-    fs::rename(temporary, path, ec);
-    if (ec) status = MakeError(ErrorKind::kOutput, fmt::format("cannot write {}: {}", path.string(), ec.message()));
+  const fs::path directory = path.has_parent_path() ? path.parent_path() : fs::path(".");
+  return directory / fmt::format(".{}.{}-{}.{}{}", path.filename().string(), getpid(), counter++, tag,
+                                 path.extension().string());
+}
+
+}  // namespace
+
+Status WriteAtomically(std::span<const fs::path> paths,
+                       const std::function<Status(std::span<const fs::path> temporaries)>& write) {
+  std::error_code ec;
+  for (size_t i = 0; i < paths.size(); ++i) {
+    if (auto status = CheckTarget(paths[i]); !status) return status;
+    for (size_t k = 0; k < i; ++k) {
+      if (fs::weakly_canonical(paths[i], ec) == fs::weakly_canonical(paths[k], ec)) {
+        return MakeError(ErrorKind::kUsage, fmt::format("{} is given as two different outputs", paths[i].string()));
+      }
+    }
   }
-  if (!status) fs::remove(temporary, ec);
+  std::vector<fs::path> temporaries;
+  for (const fs::path& path : paths) temporaries.push_back(Beside(path, "tmp"));
+  const auto remove_all = [&](const std::vector<fs::path>& files) {
+    for (const fs::path& file : files) fs::remove(file, ec);
+  };
+  Status status;
+  try {
+    status = write(temporaries);
+  } catch (...) {
+    remove_all(temporaries);
+    throw;
+  }
+  if (!status) {
+    remove_all(temporaries);
+    return status;
+  }
+  // Commit: the old files are kept as hard links until every rename has succeeded.
+  std::vector<fs::path> backups(paths.size());
+  std::vector<bool> existed(paths.size(), false);
+  for (size_t i = 0; i < paths.size() && status; ++i) {
+    existed[i] = fs::exists(paths[i], ec);
+    if (existed[i]) {
+      backups[i] = Beside(paths[i], "old");
+      fs::create_hard_link(paths[i], backups[i], ec);
+      if (ec) backups[i].clear();  // no hard links here: this one cannot be restored
+    }
+    fs::rename(temporaries[i], paths[i], ec);
+    if (ec) {
+      status = MakeError(ErrorKind::kOutput, fmt::format("cannot write {}: {}", paths[i].string(), ec.message()));
+      for (size_t k = 0; k < i; ++k) {  // undo the renames before this one
+        if (!backups[k].empty()) {
+          fs::rename(backups[k], paths[k], ec);
+        } else if (!existed[k]) {
+          fs::remove(paths[k], ec);
+        }  // else its old contents are gone (no hard link): the new file is better than none
+      }
+      remove_all(std::vector<fs::path>(temporaries.begin() + i, temporaries.end()));
+    }
+  }
+  remove_all(backups);
   return status;
+}
+
+Status WriteAtomically(const fs::path& path, const std::function<Status(const fs::path& temporary)>& write) {
+  return WriteAtomically(std::span<const fs::path>(&path, 1),
+                         [&](std::span<const fs::path> temporaries) { return write(temporaries[0]); });
 }
 
 }  // namespace vid2rig

@@ -1,19 +1,26 @@
-// exporters/atomic_file.h — writing a file so that a failure never leaves a partial file nor destroys the
-// one already there (every output of vid2rig goes through it).
+// exporters/atomic_file.h — writing files so that a failure never leaves a partial file nor destroys the
+// ones already there (every output of vid2rig goes through it).
 #pragma once
 
 #include <filesystem>
 #include <functional>
+#include <span>
 
 #include "skeleton/status.h"
 
 namespace vid2rig {
 
-// Calls `write` with a temporary path beside `path` and renames the temporary over `path` only when `write`
-// succeeded; otherwise the temporary is removed and `path` is untouched. The temporary is in the same folder
-// (so the rename is atomic, on one file system) and ends with the same extension (for writers that pick the
-// format by it, like OpenCV's video writer): ".NAME.PID-N.tmp.EXT". Fails, without calling `write`, when
-// the folder does not exist or `path` is a folder.
+// Calls `write` with one temporary path per entry of `paths` (same order) and renames the temporaries over
+// `paths` only when `write` succeeded; otherwise they are removed and `paths` are untouched. Should a rename
+// fail, the files already replaced get their old contents back: the set is all new or all as it was. A
+// temporary is in its target's folder (so the rename is atomic, on one file system) and ends with the same
+// extension (for writers that pick the format by it, like OpenCV's): ".NAME.PID-N.tmp.EXT". Fails without
+// calling `write` when a folder does not exist, a path is a folder, or two paths name the same file. An
+// exception from `write` removes the temporaries and propagates.
+Status WriteAtomically(std::span<const std::filesystem::path> paths,
+                       const std::function<Status(std::span<const std::filesystem::path> temporaries)>& write);
+
+// One file.
 Status WriteAtomically(const std::filesystem::path& path,
                        const std::function<Status(const std::filesystem::path& temporary)>& write);
 

@@ -1,6 +1,8 @@
 #include "exporters/atomic_file.h"
 
 #include <fstream>
+#include <stdexcept>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -67,6 +69,63 @@ TEST(WriteAtomically, AMissingFolderOrAFolderInTheWayFailsWithoutWriting) {
   ASSERT_FALSE(in_the_way);
   EXPECT_NE(in_the_way.error().message.find("is a folder"), std::string::npos);
   EXPECT_FALSE(called);
+}
+
+TEST(WriteAtomically, SeveralFilesAreAllReplacedOrNoneIs) {
+  testing::ScratchFolder folder;
+  const std::vector<fs::path> paths = {folder / "clip.mp4", folder / "clip.truth.json"};
+  ASSERT_TRUE(WriteText(paths[0], "old video"));
+  const auto write_both = [&](std::span<const fs::path> temporaries) -> Status {
+    EXPECT_EQ(temporaries.size(), 2u);
+    if (auto status = WriteText(temporaries[0], "new video"); !status) return status;
+    return WriteText(temporaries[1], "new truth");
+  };
+  // The writer fails after the first file: nothing changes.
+  const Status failed = WriteAtomically(paths, [&](std::span<const fs::path> temporaries) -> Status {
+    EXPECT_TRUE(WriteText(temporaries[0], "new video"));
+    return MakeError(ErrorKind::kOutput, "disk full");
+  });
+  ASSERT_FALSE(failed);
+  EXPECT_EQ(testing::ReadText(paths[0]), "old video");
+  EXPECT_FALSE(fs::exists(paths[1]));
+  EXPECT_EQ(FilesIn(folder.path()), 1u);
+  // A rename that fails (here: the truth's name taken by a folder after the checks) puts the video back.
+  const Status rename_failed = WriteAtomically(paths, [&](std::span<const fs::path> temporaries) -> Status {
+    fs::create_directory(paths[1]);
+    fs::create_directory(paths[1] / "inside");  // a non-empty folder cannot be renamed over
+    return write_both(temporaries);
+  });
+  ASSERT_FALSE(rename_failed);
+  EXPECT_EQ(testing::ReadText(paths[0]), "old video");
+  fs::remove_all(paths[1]);
+  EXPECT_EQ(FilesIn(folder.path()), 1u) << "temporaries or backups left behind";
+  // Success replaces both and leaves nothing else.
+  ASSERT_TRUE(WriteAtomically(paths, write_both));
+  EXPECT_EQ(testing::ReadText(paths[0]), "new video");
+  EXPECT_EQ(testing::ReadText(paths[1]), "new truth");
+  EXPECT_EQ(FilesIn(folder.path()), 2u);
+}
+
+TEST(WriteAtomically, TheSameFileTwiceIsRefused) {
+  testing::ScratchFolder folder;
+  const std::vector<fs::path> paths = {folder / "clip.mp4", folder.path() / "." / "clip.mp4"};
+  const Status status = WriteAtomically(paths, [](std::span<const fs::path>) -> Status { return {}; });
+  ASSERT_FALSE(status);
+  EXPECT_EQ(status.error().kind, ErrorKind::kUsage);
+}
+
+TEST(WriteAtomically, AnExceptionRemovesTheTemporariesAndPropagates) {
+  testing::ScratchFolder folder;
+  const fs::path path = folder / "plate.png";
+  ASSERT_TRUE(WriteText(path, "old"));
+  EXPECT_THROW(WriteAtomically(path,
+                               [](const fs::path& temporary) -> Status {
+                                 EXPECT_TRUE(WriteText(temporary, "half"));
+                                 throw std::runtime_error("codec failed");
+                               }),
+               std::runtime_error);
+  EXPECT_EQ(testing::ReadText(path), "old");
+  EXPECT_EQ(FilesIn(folder.path()), 1u);
 }
 
 }  // namespace

@@ -447,6 +447,14 @@ def cli_refusals(ctx):
         ("synth: missing truth folder", [bvh, "-o", precious_video, "--truth", ctx.out("nowhere/t.json"),
                                          "--background-plate", ctx.out("a.png"), "--frames", "3"], 5),
         ("synth: unknown video format", [bvh, "-o", ctx.out("a.mkv"), "--frames", "3"], 2),
+        # Renders the whole video to its temporary, then cannot write the truth: nothing may be left.
+        ("synth: unwritable truth", [bvh, "-o", precious_video, "--truth", "/proc/vid2rig-test.truth.json",
+                                     "--frames", "3"], 5),
+        ("synth: video and truth the same file", [bvh, "-o", ctx.out("a.mp4"), "--truth", ctx.out("a.mp4"),
+                                                  "--frames", "3"], 2),
+        ("synth: the plate not an image", [bvh, "-o", ctx.out("a.mp4"), "--background-plate", ctx.out("a.plate.mp4"),
+                                           "--frames", "3"], 2),
+        ("synth: the output is the mocap", [bvh, "-o", ctx.out("a.mp4"), "--truth", bvh, "--frames", "3"], 2),
     ]
     hints = {"clip longer than --max-frames": "--max-frames", "frames larger than --max-size": "--max-size"}
     for command, (label, args, code) in [("convert", c) for c in cases] + [("synth", c) for c in synth_cases]:
