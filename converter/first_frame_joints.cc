@@ -213,7 +213,13 @@ cv::Point2d Shoulder(const cv::Mat& mask, const Frame& f, int side, double arm_d
 // inside the silhouette for most of an arm's length. Its tip gives the arm's length in this image.
 Arm FollowArm(const cv::Mat& mask, const Frame& f, int side, cv::Point2d shoulder, const FirstFrameOptions& options) {
   Arm arm;
-  arm.shoulder = shoulder;
+  // The table's shoulder can fall just outside a figure turned from the camera or with narrow shoulders
+  // (a CMU rig at 30 degrees yaw: 8 px), where no direction stays inside: start from the nearest
+  // silhouette pixel.
+  cv::Point2f inside(shoulder);
+  PullInside(mask, static_cast<int>(std::lround(2 * kArmRadius * f.height)), &inside);
+  arm.shoulder = shoulder;  // kept if no arm is found
+  const cv::Point2d start(inside);
   const double arm_length = (a::kUpperArm + a::kForearm + a::kHand) * f.height;
   const auto direction = [side](double degrees) {
     const double t = degrees * M_PI / 180;
@@ -221,7 +227,7 @@ Arm FollowArm(const cv::Mat& mask, const Frame& f, int side, cv::Point2d shoulde
   };
   constexpr int kSteps = 131;
   std::vector<double> reach(kSteps);
-  for (int d = 0; d < kSteps; ++d) reach[d] = ExitDistance(mask, arm.shoulder, direction(d), 1.3 * arm_length, 1);
+  for (int d = 0; d < kSteps; ++d) reach[d] = ExitDistance(mask, start, direction(d), 1.3 * arm_length, 1);
   const double needed = options.min_arm_fraction * arm_length;
   int outer = -1;
   for (int d = kSteps - 1; d >= 0 && outer < 0; --d) {
@@ -235,6 +241,7 @@ Arm FollowArm(const cv::Mat& mask, const Frame& f, int side, cv::Point2d shoulde
   const double half_band = std::atan2(kArmRadius * f.height, 0.6 * arm_length) * 180 / M_PI;
   const double axis = std::max(0.5 * (inner + outer), outer - half_band);
   const cv::Point2d along = direction(axis);
+  arm.shoulder = start;
   double tip = ExitDistance(mask, arm.shoulder, along, 1.3 * arm_length, 1);
   tip = std::clamp(tip, needed, 1.1 * arm_length);
   const double scale = tip / arm_length;

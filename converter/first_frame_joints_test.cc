@@ -161,6 +161,26 @@ TEST(FirstFrameJoints, BackFacingPutsTheSubjectsLeftOnTheImageLeft) {
   EXPECT_GT(front->joint_in_image_px[body::kLeftWrist].x, front->joint_in_image_px[body::kRightWrist].x);
 }
 
+// A CMU rig's shoulders (0.78 H high, narrower when turned 30 degrees from the camera) put the table's
+// shoulder point outside the silhouette, where no direction from it stays inside: the arms were guessed
+// hanging, the raised wrists 50 px off. They are followed from the nearest pixel inside. The mask is frame 0
+// of the sweep clip sweep-cmu05_02-persp-yaw30-arm45 (tests/data/README.md), 385 px tall.
+TEST(FirstFrameJoints, ArmsAreFollowedWhenTheTableShoulderMissesTheSilhouette) {
+  const cv::Mat mask = cv::imread(std::string(VID2RIG_SOURCE_DIR) + "/tests/data/first_frame/cmu05_02_yaw30_arm45.mask.png",
+                                  cv::IMREAD_GRAYSCALE);
+  ASSERT_FALSE(mask.empty());
+  const auto pose = LocateFirstFrameJoints(mask > 0, Facing::kFront, {});
+  ASSERT_TRUE(pose.has_value()) << pose.error().message;
+  const double height_px = 385;
+  const struct { int joint; cv::Point2f truth; double within; } kExpected[] = {
+      {body::kLeftWrist, {420.6f, 200.6f}, 0.02}, {body::kRightWrist, {231.4f, 205.3f}, 0.02},
+      {body::kLeftElbow, {400.5f, 179.3f}, 0.05}, {body::kRightElbow, {247.4f, 185.3f}, 0.05}};
+  for (const auto& e : kExpected) {
+    EXPECT_EQ(pose->confidence[e.joint], 1.f) << body::kFileNames[e.joint] << " not placed from the silhouette";
+    EXPECT_LT(cv::norm(pose->joint_in_image_px[e.joint] - e.truth), e.within * height_px) << body::kFileNames[e.joint];
+  }
+}
+
 TEST(FirstFrameJoints, DerivedJointsFollowTheTable) {
   const DrawnFigure drawn = Draw(Figure{});
   const Pose2D pose = LocateFirstFrameJoints(drawn.mask, Facing::kFront, {}).value();

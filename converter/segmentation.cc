@@ -183,6 +183,26 @@ cv::Mat LargestBlobFilled(const cv::Mat& mask) {
   return FillHoles(labels == best);
 }
 
+bool PullInside(const cv::Mat& mask, int radius, cv::Point2f* p) {
+  if (mask.empty()) return false;
+  const cv::Point pixel(std::clamp(cvRound(p->x), 0, mask.cols - 1), std::clamp(cvRound(p->y), 0, mask.rows - 1));
+  if (mask.at<uchar>(pixel) != 0) return false;
+  const cv::Rect roi = cv::Rect(pixel.x - radius, pixel.y - radius, 2 * radius + 1, 2 * radius + 1) &
+                       cv::Rect(0, 0, mask.cols, mask.rows);
+  std::vector<cv::Point> inside;
+  cv::findNonZero(mask(roi), inside);
+  if (inside.empty()) return false;
+  double best = 1e30;
+  cv::Point2f nearest;
+  for (const cv::Point& q : inside) {
+    const cv::Point2f candidate(q.x + roi.x, q.y + roi.y);
+    const double d = std::hypot(candidate.x - p->x, candidate.y - p->y);
+    if (d < best) best = d, nearest = candidate;
+  }
+  *p = nearest;
+  return true;
+}
+
 double MaskIoU(const cv::Mat& a, const cv::Mat& b) {
   const int uni = cv::countNonZero(a | b);
   return uni == 0 ? 1.0 : double(cv::countNonZero(a & b)) / uni;

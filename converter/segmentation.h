@@ -108,6 +108,9 @@ cv::Mat NoiseDistance(const cv::Mat& frame_bgr, const BackgroundModel& model, co
 cv::Mat CleanMask(const cv::Mat& distance, const SegmentationOptions& options, int* people);
 // The largest 8-connected blob of a 0/255 mask, holes filled (empty mask stays empty).
 cv::Mat LargestBlobFilled(const cv::Mat& mask);
+// Moves a point outside a 0/255 mask to the nearest mask pixel within `radius` pixels; true if it moved
+// (false when it was inside, the mask is empty or nothing is that near).
+bool PullInside(const cv::Mat& mask, int radius, cv::Point2f* p);
 // Intersection over union of two 0/255 masks (1 when both are empty).
 double MaskIoU(const cv::Mat& a, const cv::Mat& b);
 

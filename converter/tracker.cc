@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
+#include "converter/segmentation.h"
 #include "skeleton/anthropometry.h"
 
 namespace vid2rig {
@@ -44,27 +45,6 @@ double Ncc(const cv::Mat& a, const cv::Mat& b, double* texture) {
 
 bool InsideImage(cv::Point2f p, const cv::Size& size) {
   return p.x >= 0 && p.y >= 0 && p.x <= size.width - 1 && p.y <= size.height - 1;
-}
-
-// Moves a point outside the silhouette to the nearest silhouette pixel within `radius`; true if moved.
-bool PullInside(const cv::Mat& mask, int radius, cv::Point2f* p) {
-  if (mask.empty()) return false;
-  const cv::Point pixel(std::clamp(cvRound(p->x), 0, mask.cols - 1), std::clamp(cvRound(p->y), 0, mask.rows - 1));
-  if (mask.at<uchar>(pixel) != 0) return false;
-  const cv::Rect roi = cv::Rect(pixel.x - radius, pixel.y - radius, 2 * radius + 1, 2 * radius + 1) &
-                       cv::Rect(0, 0, mask.cols, mask.rows);
-  std::vector<cv::Point> inside;
-  cv::findNonZero(mask(roi), inside);
-  if (inside.empty()) return false;
-  double best = 1e30;
-  cv::Point2f nearest;
-  for (const cv::Point& q : inside) {
-    const cv::Point2f candidate(q.x + roi.x, q.y + roi.y);
-    const double d = Length(candidate - *p);
-    if (d < best) best = d, nearest = candidate;
-  }
-  *p = nearest;
-  return true;
 }
 
 }  // namespace
