@@ -121,12 +121,18 @@ bool IsLimbBone(int j) {
 
 Frames ImageToMetres(const std::vector<Pose2D>& poses, const BodyScale& scale, const LiftOptions& options) {
   Frames f;
-  const double s = scale.pixels_per_metre;
-  for (const Pose2D& pose : poses) {
+  for (size_t t = 0; t < poses.size(); ++t) {
+    const Pose2D& pose = poses[t];
+    const double s0 = scale.pixels_per_metre;
+    const double s = s0 * (t < scale.scale_over_first.size() ? scale.scale_over_first[t] : 1.0);
     auto& xy = f.xy.emplace_back();
+    // The root follows the image at the first frame's scale (the contract); the body about it at this
+    // frame's.
+    const cv::Point2f& root = pose.joint_in_image_px[body::kAbdomen];
+    const glm::dvec3 root_m((root.x - scale.origin_u_px) / s0, (scale.floor_v_px - root.y) / s0, 0);
     for (int j = 0; j < kJoints; ++j) {
       const cv::Point2f& p = pose.joint_in_image_px[j];
-      xy[j] = glm::dvec3((p.x - scale.origin_u_px) / s, (scale.floor_v_px - p.y) / s, 0);
+      xy[j] = root_m + glm::dvec3((p.x - root.x) / s, (root.y - p.y) / s, 0);
     }
     auto& dz = f.abs_dz.emplace_back();
     auto& clamped = f.clamped.emplace_back();
@@ -186,6 +192,44 @@ double RigidityResidual(const std::array<glm::dvec3, kJoints>& xy, const std::ar
   return std::sqrt(sum / std::size(kTorsoBones));
 }
 
+// The subject's image scale over the first frame's, per frame. The first frame is upright (the first-frame
+// placement needs it), so its torso (neck to hip centre) and legs (hip to ankle) lie in the image plane: each
+// later image length over its first is then at most the scale ratio (Taylor's bound), shorter when the
+// torso leans or a leg bends or swings, so the largest of the three bounds it best. A centred running median
+// over up to 31 frames (a second at 30 fps) takes out the tracking noise, and changes within 5 % are none:
+// the largest of three noisy ratios is biased up. Shoulder width is no bound: turned at the start, it widens later.
+std::vector<double> ScaleOverFirst(const std::vector<Pose2D>& poses, int first_frame) {
+  constexpr double kDeadband = 0.05;
+  constexpr size_t kHalfWindow = 15;
+  const auto length = [](const Pose2D& p, cv::Point2f from, int to) {
+    const cv::Point2f d = p.joint_in_image_px[to] - from;
+    return std::max(1.0, double(std::hypot(d.x, d.y)));
+  };
+  const auto bounds = [&](const Pose2D& p) {
+    const cv::Point2f hips = 0.5f * (p.joint_in_image_px[body::kLeftHip] + p.joint_in_image_px[body::kRightHip]);
+    return std::array<double, 3>{length(p, hips, body::kNeck),
+                                 length(p, p.joint_in_image_px[body::kLeftHip], body::kLeftAnkle),
+                                 length(p, p.joint_in_image_px[body::kRightHip], body::kRightAnkle)};
+  };
+  const std::array<double, 3> first = bounds(poses[first_frame]);
+  std::vector<double> raw(poses.size());
+  for (size_t t = 0; t < poses.size(); ++t) {
+    const std::array<double, 3> now = bounds(poses[t]);
+    raw[t] = std::max({now[0] / first[0], now[1] / first[1], now[2] / first[2]});
+  }
+  std::vector<double> ratio(poses.size());
+  for (size_t t = 0; t < poses.size(); ++t) {
+    // Centred, so a steady change is not lagged; narrower near the ends of the clip.
+    const size_t half = std::min({kHalfWindow, t, poses.size() - 1 - t});
+    std::vector<double> window(raw.begin() + (t - half), raw.begin() + (t + half + 1));
+    std::nth_element(window.begin(), window.begin() + window.size() / 2, window.end());
+    const double median = window[window.size() / 2];
+    const double beyond = std::max(0.0, std::abs(median - 1) - kDeadband);
+    ratio[t] = std::clamp(1 + (median > 1 ? beyond : -beyond), 0.5, 2.0);
+  }
+  return ratio;
+}
+
 // The abdomen's sideways image speed per frame, m/s (+ = to the image's right).
 std::vector<double> TravelSpeedsMps(const Frames& f, double frames_per_second, const LiftOptions& o) {
   const int frames = static_cast<int>(f.xy.size());
@@ -221,6 +265,9 @@ BodyScale EstimateBodyScale(const std::vector<Pose2D>& poses, double subject_hei
   scale.pixels_per_metre = s;
   scale.floor_v_px = ankle_v + a::kAnkle * subject_height_m * s;
   scale.origin_u_px = p0.joint_in_image_px[body::kAbdomen].x;
+  // A subject walking toward or away from a perspective camera changes size in the image: every frame's
+  // body is measured at its own scale (the root still follows the image at the first frame's).
+  scale.scale_over_first = ScaleOverFirst(poses, first_frame);
   // The raise over the first frame is capped: a tracked joint that drifts makes its bones long for many
   // frames, which a percentile does not reject, and an over-long L gives every frame a false depth. Torso
   // and head bones barely change their image length relative to the upright first frame; a limb may have
@@ -229,8 +276,11 @@ BodyScale EstimateBodyScale(const std::vector<Pose2D>& poses, double subject_hei
   std::array<double, kJoints> length_m{};
   for (int j = 1; j < kJoints; ++j) {
     std::vector<double> samples;
-    for (const Pose2D& pose : poses) {
-      if (pose.confidence[j] > 0 && pose.confidence[kParents[j]] > 0) samples.push_back(ImageBonePx(pose, j) / s);
+    for (size_t t = 0; t < poses.size(); ++t) {
+      const Pose2D& pose = poses[t];
+      if (pose.confidence[j] > 0 && pose.confidence[kParents[j]] > 0) {
+        samples.push_back(ImageBonePx(pose, j) / (s * scale.scale_over_first[t]));
+      }
     }
     const double first_m = ImageBonePx(p0, j) / s;
     double cap_m = kMaxTorsoRaise * first_m;

@@ -58,11 +58,15 @@ struct BodyScale {
   // Image point of the world origin: x = 0 at the first frame's abdomen, y = 0 at its floor.
   double origin_u_px = 0;
   double floor_v_px = 0;
+  // [frame] the subject's image scale relative to the first frame (a subject walking toward a perspective
+  // camera grows); empty = 1 throughout.
+  std::vector<double> scale_over_first;
 };
 
-// s from the first frame's image height of the figure (head centre to ankles) and the subject height;
+// s from the first frame's image height of the figure (head centre to ankles) and the subject height; each
+// frame's scale over it from the torso's and legs' image lengths over theirs in the (upright) first frame;
 // bone lengths from the first frame's image bones / s, raised to the 95th percentile over the clip of the
-// image length / s (Taylor's bound, robust to a few bad frames).
+// image length / (s x that frame's ratio) (Taylor's bound, robust to a few bad frames).
 BodyScale EstimateBodyScale(const std::vector<Pose2D>& poses, double subject_height_m, int first_frame);
 
 // Per frame: the lifted pose, and which bones had d > s L (dz clamped to 0).

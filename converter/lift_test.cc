@@ -300,6 +300,50 @@ TEST(Lift, EstimatesScaleAndBonesRobustly) {
   for (int j = 1; j < body::kJointCount; ++j) EXPECT_NEAR(scale.bone_length_m[j], truth.bone_length_m[j], 5e-3) << j;
 }
 
+// The same body scaled about its abdomen (a subject walking toward a perspective camera grows in the image).
+Pose3D ScaledAboutTheAbdomen(Pose3D pose, float factor) {
+  for (glm::vec3& p : pose) p = pose[body::kAbdomen] + factor * (p - pose[body::kAbdomen]);
+  return pose;
+}
+
+// A subject who grows 30 % in the image over two seconds keeps its size: each frame's body is measured at
+// its own scale, not the first frame's (which made it 30 % too big and clamped every bone's depth to 0).
+// A torso leaning 40 degrees forward shrinks its image height but is no change of scale: the legs say so.
+TEST(Lift, ASubjectGrowingInTheImageKeepsItsSizeAndALeanIsNoChangeOfScale) {
+  const Pose3D rest = RestPose();
+  const int frames = 60;
+  std::vector<Pose2D> growing, leaning;
+  for (int t = 0; t < frames; ++t) {
+    growing.push_back(Project(ScaledAboutTheAbdomen(rest, 1 + 0.3f * t / (frames - 1))));
+    Pose3D lean = rest;
+    RotateBelow(&lean, body::kAbdomen, AxisAngle(-40.0 * std::min(1.0, t / 20.0), {1, 0, 0}));
+    for (int j : {body::kLeftHip, body::kRightHip, body::kLeftKnee, body::kRightKnee, body::kLeftAnkle,
+                  body::kRightAnkle}) {
+      lean[j] = rest[j];  // the lean is above the hips
+    }
+    leaning.push_back(Project(lean));
+  }
+  const auto torso_height_m = [](const Pose3D& p) {
+    return glm::distance(p[body::kNeck], 0.5f * (p[body::kLeftHip] + p[body::kRightHip]));
+  };
+  const auto shoulder_width_m = [](const Pose3D& p) { return glm::distance(p[body::kLeftShoulder], p[body::kRightShoulder]); };
+  const auto thigh_m = [](const Pose3D& p) { return glm::distance(p[body::kLeftHip], p[body::kLeftKnee]); };
+
+  const BodyScale grown = EstimateBodyScale(growing, kHeight, 0);
+  ASSERT_EQ(grown.scale_over_first.size(), size_t(frames));
+  EXPECT_NEAR(grown.scale_over_first.back(), 1.3, 0.06);
+  const auto lifted = LiftSequence(growing, kFps, grown, Facing::kFront, ExactImage());
+  ASSERT_TRUE(lifted.has_value());
+  EXPECT_NEAR(torso_height_m(lifted->back()) / torso_height_m(rest), 1, 0.06);
+  EXPECT_NEAR(shoulder_width_m(lifted->back()) / shoulder_width_m(rest), 1, 0.06);
+
+  const BodyScale leant = EstimateBodyScale(leaning, kHeight, 0);
+  for (int t = 0; t < frames; ++t) EXPECT_NEAR(leant.scale_over_first[t], 1, 1e-6) << "frame " << t;
+  const auto lean_lifted = LiftSequence(leaning, kFps, leant, Facing::kFront, ExactImage());
+  ASSERT_TRUE(lean_lifted.has_value());
+  EXPECT_NEAR(thigh_m(lean_lifted->back()), thigh_m(rest), 1e-3);
+}
+
 // Tracked limb joints drift by centimetres, and near d = s L that is a large false |dz|: a standing body
 // whose knees and wrist drift up to 2 cm would get legs and arms swung 10+ cm out of the image plane. The
 // noise margin keeps them in it, and a really foreshortened forearm (60 degrees toward the camera) still
