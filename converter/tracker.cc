@@ -488,17 +488,22 @@ void JointTracker::FollowTorsoPlates(Pose2D* pose) {
   }
 }
 
-// A lost elbow, knee or ankle moves with its parent, plus its own motion relative to the parent decayed as
-// a lost joint's velocity is: the parent carries the body's motion (a walk, a jump), which a decaying
-// velocity of the joint alone loses. Parents come first, so a chain follows its root. Not the wrists: a
-// waving hand's relative motion overshoots (byebye's right wrist 4.6 -> 5.7 %), and the arm-end rule
-// re-seeds them from the silhouette anyway.
+// A lost head, elbow, knee or ankle moves with its parent, plus its own motion relative to the parent
+// decayed as a lost joint's velocity is: the parent carries the body's motion (a walk, a jump), which a
+// decaying velocity of the joint alone loses (walk-perspective's lost head stayed put while the body came
+// toward the camera, and ended 90 px low, under the neck). Parents come first, so a chain follows its root.
+// Not the wrists: a waving hand's relative motion overshoots (byebye's right wrist 4.6 -> 5.7 %), and the
+// arm-end rule re-seeds them from the silhouette anyway.
 void JointTracker::FollowParents(const std::array<cv::Point2f, body::kJointCount>& velocity_before,
                                  Pose2D* pose) {
-  for (int j : {body::kLeftElbow, body::kRightElbow, body::kLeftKnee, body::kLeftAnkle, body::kRightKnee,
-                body::kRightAnkle}) {
+  for (int j : {body::kHead, body::kLeftElbow, body::kRightElbow, body::kLeftKnee, body::kLeftAnkle,
+                body::kRightKnee, body::kRightAnkle}) {
     if (!lost_[j]) continue;
     const int parent = body::kParents[j];
+    // The head only with a tracked neck: a lost neck is itself a guess (the plates'), and the head, the
+    // best-tracked joint, is better left on its own velocity than dragged by it (Pose2Sim cam01, whose neck
+    // collapses with the leaning torso: 2D mean 6.0 -> 7.8 % when it followed any neck).
+    if (j == body::kHead && lost_[parent]) continue;
     const cv::Point2f parent_shift = pose->joint_in_image_px[parent] - previous_pose_.joint_in_image_px[parent];
     const cv::Point2f relative = (velocity_before[j] - velocity_before[parent]) *
                                  static_cast<float>(options_.lost_velocity_decay);

@@ -213,6 +213,15 @@ TEST(Tracker, LostElbowMovesWithItsShoulder) {
   EXPECT_GT(without, 3.0f);
 }
 
+// And a hidden head with its neck (walk-perspective's lost head stayed put while the body came closer).
+TEST(Tracker, LostHeadMovesWithItsNeck) {
+  TrackerOptions follow, velocity_only;
+  velocity_only.limb_follows_parent = false;
+  const auto [with, without] = WorstErrorOfAHiddenJoint(body::kHead, 25, follow, velocity_only);
+  EXPECT_LT(with, 1.0f);
+  EXPECT_GT(without, 3.0f);
+}
+
 TEST(Tracker, JointOutsideTheSilhouetteIsPulledBackIn) {
   const int joint = body::kLeftElbow;
   cv::Mat last_mask;
