@@ -195,38 +195,66 @@ double RigidityResidual(const std::array<glm::dvec3, kJoints>& xy, const std::ar
 // The subject's image scale over the first frame's, per frame. The first frame is upright (the first-frame
 // placement needs it), so its torso (neck to hip centre) and legs (hip to ankle) lie in the image plane: each
 // later image length over its first is then at most the scale ratio (Taylor's bound), shorter when the
-// torso leans or a leg bends or swings, so the largest of the three bounds it best. A centred running median
-// over up to 31 frames (a second at 30 fps) takes out the tracking noise, and changes within 5 % are none:
-// the largest of three noisy ratios is biased up. Shoulder width is no bound: turned at the start, it widens later.
+// torso leans or a leg bends or swings, so the largest of the three bounds it best (each against its median
+// over the 11 frames around the first). A bound with a joint of confidence 0 is not used (a lost joint
+// drifts). A running median over up to 31 frames (a
+// second at 30 fps; centred, so a steady change is not lagged, and at least 11 frames near the clip's ends)
+// takes out the tracking noise, and changes within 5 % count as none: the largest of three noisy ratios is
+// biased up. A real change comes out up to 5 % short. The first frame is 1: its s and L are measured there.
 std::vector<double> ScaleOverFirst(const std::vector<Pose2D>& poses, int first_frame) {
   constexpr double kDeadband = 0.05;
-  constexpr size_t kHalfWindow = 15;
-  const auto length = [](const Pose2D& p, cv::Point2f from, int to) {
-    const cv::Point2f d = p.joint_in_image_px[to] - from;
+  constexpr int kHalfWindow = 15, kMinHalfWindow = 5;
+  struct Bound { int from_a, from_b, to; };  // image length from the midpoint of (a, b) to `to`
+  constexpr Bound kBounds[] = {{body::kLeftHip, body::kRightHip, body::kNeck},
+                               {body::kLeftHip, body::kLeftHip, body::kLeftAnkle},
+                               {body::kRightHip, body::kRightHip, body::kRightAnkle}};
+  const auto length_px = [](const Pose2D& p, const Bound& b) {
+    const cv::Point2f from = 0.5f * (p.joint_in_image_px[b.from_a] + p.joint_in_image_px[b.from_b]);
+    const cv::Point2f d = p.joint_in_image_px[b.to] - from;
     return std::max(1.0, double(std::hypot(d.x, d.y)));
   };
-  const auto bounds = [&](const Pose2D& p) {
-    const cv::Point2f hips = 0.5f * (p.joint_in_image_px[body::kLeftHip] + p.joint_in_image_px[body::kRightHip]);
-    return std::array<double, 3>{length(p, hips, body::kNeck),
-                                 length(p, p.joint_in_image_px[body::kLeftHip], body::kLeftAnkle),
-                                 length(p, p.joint_in_image_px[body::kRightHip], body::kRightAnkle)};
+  const auto seen = [](const Pose2D& p, const Bound& b) {
+    return p.confidence[b.from_a] > 0 && p.confidence[b.from_b] > 0 && p.confidence[b.to] > 0;
   };
-  const std::array<double, 3> first = bounds(poses[first_frame]);
-  std::vector<double> raw(poses.size());
-  for (size_t t = 0; t < poses.size(); ++t) {
-    const std::array<double, 3> now = bounds(poses[t]);
-    raw[t] = std::max({now[0] / first[0], now[1] / first[1], now[2] / first[2]});
+  const int frames = static_cast<int>(poses.size());
+  // Each bound's reference: its median over the frames around the first (one frame's noise would bias every
+  // ratio of the clip).
+  std::array<double, std::size(kBounds)> reference_px{};
+  for (size_t i = 0; i < std::size(kBounds); ++i) {
+    std::vector<double> near;
+    for (int k = std::max(0, first_frame - kMinHalfWindow); k <= std::min(frames - 1, first_frame + kMinHalfWindow); ++k) {
+      if (seen(poses[k], kBounds[i])) near.push_back(length_px(poses[k], kBounds[i]));
+    }
+    if (!near.empty() && seen(poses[first_frame], kBounds[i])) {
+      std::nth_element(near.begin(), near.begin() + near.size() / 2, near.end());
+      reference_px[i] = near[near.size() / 2];
+    }
   }
-  std::vector<double> ratio(poses.size());
-  for (size_t t = 0; t < poses.size(); ++t) {
-    // Centred, so a steady change is not lagged; narrower near the ends of the clip.
-    const size_t half = std::min({kHalfWindow, t, poses.size() - 1 - t});
-    std::vector<double> window(raw.begin() + (t - half), raw.begin() + (t + half + 1));
+  std::vector<double> raw(frames, std::numeric_limits<double>::quiet_NaN());  // NaN: no bound seen
+  for (int t = 0; t < frames; ++t) {
+    for (size_t i = 0; i < std::size(kBounds); ++i) {
+      if (reference_px[i] <= 0 || !seen(poses[t], kBounds[i])) continue;
+      const double r = length_px(poses[t], kBounds[i]) / reference_px[i];
+      raw[t] = std::isnan(raw[t]) ? r : std::max(raw[t], r);
+    }
+  }
+  std::vector<double> median(frames, 1.0);
+  for (int t = 0; t < frames; ++t) {
+    const int half = std::max(kMinHalfWindow, std::min({kHalfWindow, t, frames - 1 - t}));
+    std::vector<double> window;
+    for (int k = std::max(0, t - half); k <= std::min(frames - 1, t + half); ++k) {
+      if (!std::isnan(raw[k])) window.push_back(raw[k]);
+    }
+    if (window.empty()) continue;
     std::nth_element(window.begin(), window.begin() + window.size() / 2, window.end());
-    const double median = window[window.size() / 2];
-    const double beyond = std::max(0.0, std::abs(median - 1) - kDeadband);
-    ratio[t] = std::clamp(1 + (median > 1 ? beyond : -beyond), 0.5, 2.0);
+    median[t] = window[window.size() / 2];
   }
+  std::vector<double> ratio(frames);
+  for (int t = 0; t < frames; ++t) {
+    const double beyond = std::max(0.0, std::abs(median[t] - 1) - kDeadband);
+    ratio[t] = std::clamp(1 + (median[t] > 1 ? beyond : -beyond), 0.5, 2.0);
+  }
+  ratio[first_frame] = 1;  // the reference by definition (its s and L are measured there)
   return ratio;
 }
 
@@ -303,6 +331,15 @@ Expected<LiftResult> LiftSequenceDetailed(const std::vector<Pose2D>& poses, doub
                                                     scale.pixels_per_metre));
   }
   if (poses.empty()) return LiftResult{};
+  if (!scale.scale_over_first.empty()) {
+    if (scale.scale_over_first.size() != poses.size()) {
+      return MakeError(ErrorKind::kInput, fmt::format("lift: {} per-frame scales for {} frames",
+                                                      scale.scale_over_first.size(), poses.size()));
+    }
+    for (double r : scale.scale_over_first) {
+      if (!(r > 0) || !std::isfinite(r)) return MakeError(ErrorKind::kInput, fmt::format("lift: per-frame scale {}", r));
+    }
+  }
   const Frames f = ImageToMetres(poses, scale, options);
   const int frames = static_cast<int>(poses.size());
   const double forward_z = facing == Facing::kFront ? 1 : -1;

@@ -59,7 +59,7 @@ struct BodyScale {
   double origin_u_px = 0;
   double floor_v_px = 0;
   // [frame] the subject's image scale relative to the first frame (a subject walking toward a perspective
-  // camera grows); empty = 1 throughout.
+  // camera grows): empty = 1 throughout, else one finite positive value per pose.
   std::vector<double> scale_over_first;
 };
 

@@ -331,11 +331,30 @@ TEST(Lift, ASubjectGrowingInTheImageKeepsItsSizeAndALeanIsNoChangeOfScale) {
 
   const BodyScale grown = EstimateBodyScale(growing, kHeight, 0);
   ASSERT_EQ(grown.scale_over_first.size(), size_t(frames));
-  EXPECT_NEAR(grown.scale_over_first.back(), 1.3, 0.06);
+  // The documented deadband: a real change comes out 5 % short (mid-clip, where the window is centred; the
+  // reference, a median over the first 6 frames of this steady growth, takes another 1.5 % off).
+  const int mid = 45;
+  const double true_mid = 1 + 0.3 * mid / (frames - 1);
+  EXPECT_NEAR(grown.scale_over_first[mid], true_mid - 0.05, 0.025);
+  EXPECT_NEAR(grown.scale_over_first.back(), 1.3 - 0.05, 0.04);  // the ends lag a little more
   const auto lifted = LiftSequence(growing, kFps, grown, Facing::kFront, ExactImage());
   ASSERT_TRUE(lifted.has_value());
-  EXPECT_NEAR(torso_height_m(lifted->back()) / torso_height_m(rest), 1, 0.06);
-  EXPECT_NEAR(shoulder_width_m(lifted->back()) / shoulder_width_m(rest), 1, 0.06);
+  for (int t : {mid, frames - 1}) {
+    EXPECT_NEAR(torso_height_m((*lifted)[t]) / torso_height_m(rest), 1, 0.07) << "frame " << t;
+    EXPECT_NEAR(shoulder_width_m((*lifted)[t]) / shoulder_width_m(rest), 1, 0.07) << "frame " << t;
+  }
+  // Tracking noise (2 px) moves it little; a later first frame is the reference (its ratio is 1).
+  std::mt19937 rng(3);
+  std::vector<Pose2D> noisy;
+  for (int t = 0; t < frames; ++t) noisy.push_back(Project(ScaledAboutTheAbdomen(rest, 1 + 0.3f * t / (frames - 1)), &rng, 2));
+  const BodyScale from_noisy = EstimateBodyScale(noisy, kHeight, 5);
+
+  EXPECT_EQ(from_noisy.scale_over_first[5], 1.0);
+  EXPECT_NEAR(from_noisy.scale_over_first[mid], true_mid / (1 + 0.3 * 5 / (frames - 1)) - 0.05, 0.02);
+  // A per-frame scale that does not fit the clip is refused.
+  BodyScale short_scale = grown;
+  short_scale.scale_over_first.pop_back();
+  EXPECT_FALSE(LiftSequence(growing, kFps, short_scale, Facing::kFront, ExactImage()).has_value());
 
   const BodyScale leant = EstimateBodyScale(leaning, kHeight, 0);
   for (int t = 0; t < frames; ++t) EXPECT_NEAR(leant.scale_over_first[t], 1, 1e-6) << "frame " << t;

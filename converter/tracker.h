@@ -31,7 +31,8 @@ struct TrackerOptions {
   // at the start has been dragged up by a raised arm, and is put back where it was relative to the head.
   // Not scaled for a figure that shrinks with distance (a figure at half its start size would trigger it).
   double min_below_head = 0.5;
-  // A lost head, elbow, knee or ankle moves with its parent plus its decaying motion relative to it.
+  // A lost head (with a tracked neck), elbow, knee or ankle moves with its parent plus its decaying motion
+  // relative to it.
   bool limb_follows_parent = true;
   // Illumination: LK runs on a locally normalised image ((I - local mean) / local std), which is invariant
   // to a gain and an offset of the brightness over this radius. 0 runs on the raw grey image.

@@ -79,6 +79,11 @@ Status WriteAtomically(std::span<const fs::path> paths,
       for (size_t k = 0; k < i; ++k) {  // undo the renames before this one
         if (!backups[k].empty()) {
           fs::rename(backups[k], paths[k], ec);
+          if (ec) {  // the backup is now the only copy of the old file: keep it, and say where
+            status = MakeError(ErrorKind::kOutput, fmt::format("cannot write {}; the old {} is kept as {}",
+                                                               paths[i].string(), paths[k].string(), backups[k].string()));
+            backups[k].clear();
+          }
         } else if (!existed[k]) {
           fs::remove(paths[k], ec);
         }  // else its old contents are gone (no hard link): the new file is better than none

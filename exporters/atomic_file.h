@@ -12,7 +12,8 @@ namespace vid2rig {
 
 // Calls `write` with one temporary path per entry of `paths` (same order) and renames the temporaries over
 // `paths` only when `write` succeeded; otherwise they are removed and `paths` are untouched. Should a rename
-// fail, the files already replaced get their old contents back: the set is all new or all as it was. A
+// fail, the files already replaced get their old contents back (kept as hard links until then; on a file
+// system without hard links an old file cannot be put back), so the set is all new or all as it was. A
 // temporary is in its target's folder (so the rename is atomic, on one file system) and ends with the same
 // extension (for writers that pick the format by it, like OpenCV's): ".NAME.PID-N.tmp.EXT". Fails without
 // calling `write` when a folder does not exist, a path is a folder, or two paths name the same file. An
