@@ -9,6 +9,7 @@
 
 #include "converter/commands.h"
 #include "converter/video_pipeline.h"
+#include "exporters/atomic_file.h"
 #include "exporters/registry.h"
 #include "skeleton/retarget.h"
 
@@ -37,12 +38,12 @@ Expected<std::vector<PlannedOutput>> PlanOutputs(const ConvertOptions& options) 
   if (!options.joints_path.empty()) plan.push_back({fs::path(options.joints_path), FindExporter("joints")});
   for (size_t i = 0; i < plan.size(); ++i) {
     for (size_t k = 0; k < i; ++k) {
-      if (fs::absolute(plan[i].path).lexically_normal() == fs::absolute(plan[k].path).lexically_normal()) {
+      if (SameFile(plan[i].path, plan[k].path)) {
         return MakeError(ErrorKind::kUsage, fmt::format("{} is given as an output twice", plan[i].path.string()));
       }
     }
     std::error_code ec;
-    if (fs::absolute(plan[i].path, ec).lexically_normal() == fs::absolute(options.input, ec).lexically_normal()) {
+    if (SameFile(plan[i].path, options.input)) {
       return MakeError(ErrorKind::kUsage, fmt::format("{} is both input and output", plan[i].path.string()));
     }
     const fs::path directory = plan[i].path.has_parent_path() ? plan[i].path.parent_path() : fs::path(".");

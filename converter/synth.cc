@@ -421,7 +421,10 @@ int LeadingReferenceFrames(const Take& mocap) {
   constexpr int kCompared = 10;  // steps after the first that real motion continues smoothly into
   if (a.frame_count < 3) return 0;
   double lowest_m = 0, highest_m = 0;  // the rest pose's vertical extent: any rig, Y up
-  for (const glm::vec3& p : RestJointPositions(mocap.skeleton)) lowest_m = std::min(lowest_m, double(p.y)), highest_m = std::max(highest_m, double(p.y));
+  for (const glm::vec3& p : RestJointPositions(mocap.skeleton)) {
+    lowest_m = std::min(lowest_m, double(p.y));
+    highest_m = std::max(highest_m, double(p.y));
+  }
   const double height_m = highest_m - lowest_m;
   const int last = std::min(a.frame_count - 1, kCompared + 1);
   std::vector<std::vector<glm::vec3>> positions;

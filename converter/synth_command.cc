@@ -132,11 +132,10 @@ Status RenderFiles(const Take& take, const SynthRenderer& renderer, const SynthO
 
 // An output naming an input (the mocap or the background image) would destroy it.
 Status RefuseOverwritingInputs(const SynthCommandOptions& command, const std::vector<fs::path>& outputs) {
-  std::error_code ec;
   for (const std::string& input : {command.mocap_path, command.background_image_path}) {
     if (input.empty()) continue;
     for (const fs::path& output : outputs) {
-      if (fs::weakly_canonical(input, ec) == fs::weakly_canonical(output, ec)) {
+      if (SameFile(input, output)) {
         return MakeError(ErrorKind::kUsage, fmt::format("{} is both an input and an output", output.string()));
       }
     }

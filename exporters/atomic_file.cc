@@ -36,13 +36,24 @@ fs::path Beside(const fs::path& path, const char* tag) {
 
 }  // namespace
 
+bool SameFile(const fs::path& a, const fs::path& b) {
+  std::error_code ec;
+  if (fs::equivalent(a, b, ec)) return true;
+  const auto resolved = [](const fs::path& p) {
+    std::error_code error;
+    const fs::path canonical = fs::weakly_canonical(p, error);
+    return error ? fs::absolute(p, error).lexically_normal() : canonical;
+  };
+  return resolved(a) == resolved(b);
+}
+
 Status WriteAtomically(std::span<const fs::path> paths,
                        const std::function<Status(std::span<const fs::path> temporaries)>& write) {
   std::error_code ec;
   for (size_t i = 0; i < paths.size(); ++i) {
     if (auto status = CheckTarget(paths[i]); !status) return status;
     for (size_t k = 0; k < i; ++k) {
-      if (fs::weakly_canonical(paths[i], ec) == fs::weakly_canonical(paths[k], ec)) {
+      if (SameFile(paths[i], paths[k])) {
         return MakeError(ErrorKind::kUsage, fmt::format("{} is given as two different outputs", paths[i].string()));
       }
     }

@@ -21,6 +21,10 @@ namespace vid2rig {
 Status WriteAtomically(std::span<const std::filesystem::path> paths,
                        const std::function<Status(std::span<const std::filesystem::path> temporaries)>& write);
 
+// Whether two paths name one file: the same file on disk (hard links too) or, for paths that do not exist
+// yet, the same absolute path once ".", ".." and symlinks of existing folders are resolved.
+bool SameFile(const std::filesystem::path& a, const std::filesystem::path& b);
+
 // One file.
 Status WriteAtomically(const std::filesystem::path& path,
                        const std::function<Status(const std::filesystem::path& temporary)>& write);

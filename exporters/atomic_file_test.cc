@@ -114,6 +114,18 @@ TEST(WriteAtomically, TheSameFileTwiceIsRefused) {
   EXPECT_EQ(status.error().kind, ErrorKind::kUsage);
 }
 
+TEST(SameFile, SpellingsAndHardLinksOfOneFileAgree) {
+  testing::ScratchFolder folder;
+  const fs::path file = folder / "a.bvh";
+  ASSERT_TRUE(WriteText(file, "x"));
+  fs::create_hard_link(file, folder / "link.bvh");
+  EXPECT_TRUE(SameFile(file, folder.path() / "." / "a.bvh"));
+  EXPECT_TRUE(SameFile(file, folder / "link.bvh"));
+  EXPECT_TRUE(SameFile(folder / "new.glb", folder.path() / "sub" / ".." / "new.glb"));  // neither exists
+  EXPECT_FALSE(SameFile(file, folder / "b.bvh"));
+  EXPECT_FALSE(SameFile(folder / "new.glb", folder / "other.glb"));
+}
+
 TEST(WriteAtomically, AnExceptionRemovesTheTemporariesAndPropagates) {
   testing::ScratchFolder folder;
   const fs::path path = folder / "plate.png";
