@@ -197,10 +197,10 @@ double RigidityResidual(const std::array<glm::dvec3, kJoints>& xy, const std::ar
 // later image length over its first is then at most the scale ratio (Taylor's bound), shorter when the
 // torso leans or a leg bends or swings, so the largest of the three bounds it best (each against its median
 // over the 11 frames around the first). A bound with a joint of confidence 0 is not used (a lost joint
-// drifts). A running median over up to 31 frames (a
-// second at 30 fps; centred, so a steady change is not lagged, and at least 11 frames near the clip's ends)
-// takes out the tracking noise, and changes within 5 % count as none: the largest of three noisy ratios is
-// biased up. A real change comes out up to 5 % short. The first frame is 1: its s and L are measured there.
+// drifts). A running median over up to 31 frames (a second at 30 fps; centred, so a steady change is not
+// lagged, and at least 11 frames near the clip's ends) takes out the tracking noise, and changes within 5 %
+// count as none: the largest of three noisy ratios is biased up. A real change comes out up to 5 % short.
+// The first frame is 1: its s and L are measured there.
 std::vector<double> ScaleOverFirst(const std::vector<Pose2D>& poses, int first_frame) {
   constexpr double kDeadband = 0.05;
   constexpr int kHalfWindow = 15, kMinHalfWindow = 5;

@@ -500,9 +500,9 @@ void JointTracker::FollowParents(const std::array<cv::Point2f, body::kJointCount
                 body::kRightKnee, body::kRightAnkle}) {
     if (!lost_[j]) continue;
     const int parent = body::kParents[j];
-    // The head only with a tracked neck: a lost neck is itself a guess (the plates'), and the head, the
-    // best-tracked joint, is better left on its own velocity than dragged by it (Pose2Sim cam01, whose neck
-    // collapses with the leaning torso: 2D mean 6.0 -> 7.8 % when it followed any neck).
+    // The head only with a tracked neck: a lost neck is itself a guess (the plates'). On the benchmark clips
+    // this condition changes nothing measurable; Pose2Sim cam01 loses 6.0 -> 7.8 % to the head's following
+    // a tracked but wrong neck either way (docs/depth-and-tracking.md).
     if (j == body::kHead && lost_[parent]) continue;
     const cv::Point2f parent_shift = pose->joint_in_image_px[parent] - previous_pose_.joint_in_image_px[parent];
     const cv::Point2f relative = (velocity_before[j] - velocity_before[parent]) *
