@@ -55,6 +55,8 @@ bool TrackerOptions::Check() const {
          doubtful_confidence_factor <= 1 && normalise_sigma_px >= 0 && normalise_std_floor > 0 &&
          reacquire_ncc <= 1 && search_radius_px >= 0 && lost_velocity_decay >= 0 && lost_velocity_decay <= 1 &&
          lost_confidence_factor >= 0 && lost_confidence_factor <= 1 && mask_search_px >= 0 && bone_slack >= 0 &&
+         growth_window >= 0 && growth_deadband >= 0 && feet_band >= 0 && feet_band < 1 && feet_ground >= 0 &&
+         feet_min_area >= 0 &&
          extremity_slack >= 0 && extremity_slack < 1 && extremity_cone_cos < 1 && extremity_fan_deg >= 0 &&
          extremity_min_limb >= 0 &&
          arm_upper_arm_cone_deg >= 0 && arm_upper_arm_cone_deg < 180 && min_below_head >= 0 && min_below_head < 1 &&
@@ -149,7 +151,7 @@ bool SilhouetteTip(const std::vector<cv::Point>& contour, cv::Point2f from_px, c
 
 JointTracker::JointTracker(const TrackerOptions& options, const std::array<float, kJoints>& image_bone_max_px,
                            double figure_height_px)
-    : options_(options), image_bone_max_px_(image_bone_max_px) {
+    : options_(options), start_bone_max_px_(image_bone_max_px), image_bone_max_px_(image_bone_max_px) {
   namespace a = anthropometry;
   // The figure's height in pixels from the limb bounds, for the end lengths (joint -> silhouette tip).
   double sum = 0;
@@ -167,6 +169,37 @@ JointTracker::JointTracker(const TrackerOptions& options, const std::array<float
   end_length_px_[body::kHead] = static_cast<float>((a::kHeadTop - a::kHeadCentre) * height_px);
   end_length_px_[body::kLeftWrist] = end_length_px_[body::kRightWrist] = static_cast<float>(a::kHand * height_px);
   end_length_px_[body::kLeftAnkle] = end_length_px_[body::kRightAnkle] = static_cast<float>(a::kAnkle * height_px);
+  start_end_length_px_ = end_length_px_;
+  start_figure_height_px_ = figure_height_px_;
+}
+
+namespace {
+
+float TorsoPx(const Pose2D& pose) {
+  const auto& p = pose.joint_in_image_px;
+  return Length(p[body::kNeck] - 0.5f * (p[body::kLeftHip] + p[body::kRightHip]));
+}
+
+}  // namespace
+
+void JointTracker::FollowGrowth(const Pose2D& pose, const cv::Mat& mask) {
+  if (options_.growth_window <= 0 || start_torso_px_ <= 0 || start_silhouette_px_ <= 0 || mask.empty()) return;
+  const auto median_of_window = [&](std::vector<float>* ratios, float ratio) {
+    ratios->push_back(ratio);
+    if (ratios->size() > static_cast<size_t>(options_.growth_window)) ratios->erase(ratios->begin());
+    std::vector<float> sorted = *ratios;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    return sorted[sorted.size() / 2];
+  };
+  const float torso = median_of_window(&torso_over_start_, TorsoPx(pose) / start_torso_px_);
+  const float silhouette =
+      median_of_window(&silhouette_over_start_, static_cast<float>(cv::boundingRect(mask).height) / start_silhouette_px_);
+  growth_ = std::max(1.0f, std::min(torso, silhouette) - static_cast<float>(options_.growth_deadband));
+  for (int j = 0; j < kJoints; ++j) {
+    image_bone_max_px_[j] = start_bone_max_px_[j] * growth_;
+    end_length_px_[j] = start_end_length_px_[j] * growth_;
+  }
+  figure_height_px_ = start_figure_height_px_ * growth_;
 }
 
 cv::Mat JointTracker::Prepare(const cv::Mat& gray) const {
@@ -216,6 +249,14 @@ void JointTracker::Start(const cv::Mat& gray, const Pose2D& pose, const cv::Mat&
   previous_pose_ = pose;
   for (int j = 0; j < kJoints; ++j) start_confidence_[j] = std::max(pose.confidence[j], 0.5f);
   for (int j = 0; j < kJoints; ++j) start_from_head_px_[j] = pose.joint_in_image_px[j] - pose.joint_in_image_px[body::kHead];
+  image_bone_max_px_ = start_bone_max_px_;
+  end_length_px_ = start_end_length_px_;
+  figure_height_px_ = start_figure_height_px_;
+  growth_ = 1;
+  start_torso_px_ = TorsoPx(pose);
+  start_silhouette_px_ = mask.empty() ? 0.0f : static_cast<float>(cv::boundingRect(mask).height);
+  torso_over_start_.clear();
+  silhouette_over_start_.clear();
   // The head anchors the shoulders only if it was placed with confidence and sits a plausible height above
   // them (a head placed on the background would pin the shoulders to a wrong point every frame).
   const float neck_below_px = start_from_head_px_[body::kNeck].y;
@@ -223,6 +264,7 @@ void JointTracker::Start(const cv::Mat& gray, const Pose2D& pose, const cv::Mat&
                   (image_bone_max_px_[body::kHead] <= 0 || neck_below_px <= 2 * image_bone_max_px_[body::kHead]);
   velocity_px_.fill(cv::Point2f(0, 0));
   lost_.fill(false);
+  frames_since_lost_.fill(0);
   StoreTemplates(previous_image_, pose, true);
 }
 
@@ -388,6 +430,68 @@ void JointTracker::ApplyArmEnds(const cv::Mat& mask, Pose2D* pose) {
   }
 }
 
+void JointTracker::ApplyFeet(const cv::Mat& mask, Pose2D* pose) {
+  if (!options_.two_feet || mask.empty() || figure_height_px_ <= 0) return;
+  auto& p = pose->joint_in_image_px;
+  const int ankles[2] = {body::kLeftAnkle, body::kRightAnkle};
+  const cv::Rect extent = cv::boundingRect(mask);
+  const float hip_y = 0.5f * (p[body::kLeftHip].y + p[body::kRightHip].y);
+  const float sole_y = static_cast<float>(extent.br().y - 1);
+  // Only a body on its feet: the ankles well below the hips.
+  const float leg_px = image_bone_max_px_[body::kLeftKnee] + image_bone_max_px_[body::kLeftAnkle];
+  if (sole_y - hip_y < 0.5f * leg_px || p[ankles[0]].y < hip_y || p[ankles[1]].y < hip_y) return;
+  const int top = std::max(extent.y, static_cast<int>(hip_y + options_.feet_band * (sole_y - hip_y)));
+  if (top >= extent.br().y - 2) return;
+  const cv::Rect band(extent.x, top, extent.width, extent.br().y - top);
+  cv::Mat labels, stats, centroids;
+  const int count = cv::connectedComponentsWithStats(mask(band), labels, stats, centroids, 8, CV_32S);
+  // The blobs that reach down near the sole (label 0 is the background): exactly two feet, of like size
+  // (Pose2Sim cam01's mask has a cable by the standing foot, a fifth of its area).
+  std::vector<int> blobs;
+  for (int label = 1; label < count; ++label) {
+    const int bottom = band.y + stats.at<int>(label, cv::CC_STAT_TOP) + stats.at<int>(label, cv::CC_STAT_HEIGHT) - 1;
+    if (sole_y - bottom <= options_.feet_ground * figure_height_px_) blobs.push_back(label);
+  }
+  std::sort(blobs.begin(), blobs.end(), [&](int a, int b) {
+    return stats.at<int>(a, cv::CC_STAT_AREA) > stats.at<int>(b, cv::CC_STAT_AREA);
+  });
+  if (blobs.size() != 2 ||
+      stats.at<int>(blobs[1], cv::CC_STAT_AREA) < options_.feet_min_area * stats.at<int>(blobs[0], cv::CC_STAT_AREA)) {
+    return;
+  }
+  // Which blob each ankle is on: the one it is in, else the nearer by bounding box.
+  const auto blob_of = [&](cv::Point2f q) {
+    float best = 1e30f;
+    int which = -1;
+    for (int i = 0; i < 2; ++i) {
+      const cv::Rect box(band.x + stats.at<int>(blobs[i], cv::CC_STAT_LEFT), band.y + stats.at<int>(blobs[i], cv::CC_STAT_TOP),
+                         stats.at<int>(blobs[i], cv::CC_STAT_WIDTH), stats.at<int>(blobs[i], cv::CC_STAT_HEIGHT));
+      const float dx = std::max({static_cast<float>(box.x) - q.x, 0.0f, q.x - static_cast<float>(box.br().x - 1)});
+      const float dy = std::max({static_cast<float>(box.y) - q.y, 0.0f, q.y - static_cast<float>(box.br().y - 1)});
+      const float d = std::hypot(dx, dy);
+      if (d < best) best = d, which = i;
+    }
+    return which;
+  };
+  const int on[2] = {blob_of(p[ankles[0]]), blob_of(p[ankles[1]])};
+  // The suspect: lost more recently (it came onto this foot by losing its own); a tie says nothing.
+  if (on[0] != on[1] || frames_since_lost_[ankles[0]] == frames_since_lost_[ankles[1]]) return;
+  const int ankle = frames_since_lost_[ankles[0]] < frames_since_lost_[ankles[1]] ? ankles[0] : ankles[1];
+  // The empty blob's lowest point: the middle of its bottom row.
+  const int empty = blobs[1 - on[0]];
+  const int bottom_row = stats.at<int>(empty, cv::CC_STAT_TOP) + stats.at<int>(empty, cv::CC_STAT_HEIGHT) - 1;
+  int sum_x = 0, n = 0;
+  for (int x = 0; x < labels.cols; ++x) {
+    if (labels.at<int>(bottom_row, x) == empty) sum_x += x, ++n;
+  }
+  if (n == 0) return;
+  p[ankle] = cv::Point2f(static_cast<float>(band.x + sum_x / n),
+                         static_cast<float>(band.y + bottom_row) - end_length_px_[ankle]);
+  velocity_px_[ankle] = cv::Point2f(0, 0);
+  pose->confidence[ankle] *= options_.corrected_confidence_factor;
+  lost_[ankle] = false;  // placed: the bone rule moves its (lost) knee to it, not it back to the knee
+}
+
 float JointTracker::ArmReachPx(int wrist) const {
   return image_bone_max_px_[wrist] + end_length_px_[wrist];
 }
@@ -427,8 +531,8 @@ void JointTracker::KeepShouldersBelowTheHead(Pose2D* pose) {
   auto& p = pose->joint_in_image_px;
   for (int j : {body::kNeck, body::kLeftShoulder, body::kRightShoulder}) {
     const float start_below_px = start_from_head_px_[j].y;
-    if (start_below_px <= 0 || p[j].y - p[body::kHead].y >= options_.min_below_head * start_below_px) continue;
-    p[j] = p[body::kHead] + start_from_head_px_[j];
+    if (start_below_px <= 0 || p[j].y - p[body::kHead].y >= options_.min_below_head * growth_ * start_below_px) continue;
+    p[j] = p[body::kHead] + start_from_head_px_[j] * growth_;
     velocity_px_[j] = p[j] - previous_pose_.joint_in_image_px[j];
     pose->confidence[j] *= options_.corrected_confidence_factor;
     lost_[j] = false;  // placed, so the plates can lean on it
@@ -577,9 +681,11 @@ Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask, const cv::M
       lost_[j] = true;
     }
   }
+  for (int j : body::kTrackedJoints) frames_since_lost_[j] = lost_[j] ? 0 : frames_since_lost_[j] + 1;
   KeepShouldersBelowTheHead(&pose);
   if (options_.rigid_torso) FollowTorsoPlates(&pose);
   if (options_.limb_follows_parent) FollowParents(velocity_before, &pose);
+  FollowGrowth(pose, mask);
   // Silhouette first (the limb-end rays start inside it), then the limb ends, then the bone bounds, and the
   // silhouette again for a joint the bone rule pulled out of it (e.g. into the gap of a bent elbow).
   const auto pull_inside = [&] {
@@ -592,6 +698,7 @@ Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask, const cv::M
   pull_inside();
   ApplyHandColour(frame_bgr, mask, &pose);
   ApplyArmEnds(mask, &pose);
+  ApplyFeet(mask, &pose);
   ApplyExtremities(mask, &pose);
   ApplyBoneLimits(&pose);
   pull_inside();

@@ -52,6 +52,15 @@ struct TrackerOptions {
   // Silhouette: a joint outside the mask moves to the nearest mask pixel within this radius.
   int mask_search_px = 60;
   double bone_slack = 0.05;  // image bone may exceed image_bone_max_px by this fraction before clamping
+  // A figure coming toward the camera grows in the image, and bounds in the first frame's pixels would hold
+  // its limbs back (walk-perspective grows 21 %). The bone bounds, end lengths and head offsets are scaled by
+  // the figure's growth: the smaller of two ratios over the start, each of which errs upward in its own way,
+  // the tracked torso's length (neck -> hip centre, which has no bone bound; it drifts longer on a plain
+  // shirt, 10 % on walk-across) and the silhouette's height (raised arms add to it). Each is the median over
+  // the last growth_window frames, less growth_deadband, and never below 1: a lean or a crouch shortens the
+  // figure without a change of scale. 0 frames, or no mask: fixed bounds.
+  int growth_window = 15;
+  double growth_deadband = 0.02;
   // Extremities (head, wrists, ankles): the silhouette's end in the limb direction is where a ray from the
   // joint along parent -> joint (and a fan of rays around it) leaves the mask. The joint is kept between
   // (1 - slack) and (1 + slack) x its end length (head centre -> top, wrist -> fingertip, ankle -> sole) +
@@ -77,6 +86,14 @@ struct TrackerOptions {
   // Rays within this of the elbow -> shoulder direction are not searched: from the elbow, the upper arm is a
   // thin end as well, and a slid wrist may be nearer to it than to the hand.
   double arm_upper_arm_cone_deg = 30;
+  // Two feet: where the silhouette's lower legs (below feet_band x hip -> sole) are two separate blobs of
+  // like area, both reaching within feet_ground x figure height of the sole, and both ankles sit on one of
+  // them, the ankle that was lost more recently has followed the other leg (the legs cross in a side view,
+  // and both shoes look alike). It moves to the empty blob's lowest point, an ankle's height above it.
+  bool two_feet = true;
+  double feet_band = 0.6;
+  double feet_ground = 0.12;
+  double feet_min_area = 0.5;  // the smaller blob has at least this x the larger one's area
   // A lost wrist is re-seeded at the tip of the hand-coloured blob within the arm's reach (hand_colour.h),
   // before the thin-end and extremity rules, when the first frame's hands differ from the clothes.
   bool hand_colour = true;
@@ -116,14 +133,25 @@ class JointTracker {
   void ApplyBoneLimits(Pose2D* pose);
   void ApplyExtremities(const cv::Mat& mask, Pose2D* pose);
   void ApplyArmEnds(const cv::Mat& mask, Pose2D* pose);
+  void ApplyFeet(const cv::Mat& mask, Pose2D* pose);
   void ApplyHandColour(const cv::Mat& frame_bgr, const cv::Mat& mask, Pose2D* pose);
   float ArmReachPx(int wrist) const;  // elbow -> fingertip at most in the image: forearm bound + hand
   void StoreTemplates(const cv::Mat& image, const Pose2D& pose, bool all);
 
   TrackerOptions options_;
+  void FollowGrowth(const Pose2D& pose, const cv::Mat& mask);
+
+  // The bounds at the start (first frame's pixels) and as scaled by the growth of the figure since.
+  std::array<float, body::kJointCount> start_bone_max_px_;
+  std::array<float, body::kJointCount> start_end_length_px_{};
+  double start_figure_height_px_ = 0;
   std::array<float, body::kJointCount> image_bone_max_px_;
   std::array<float, body::kJointCount> end_length_px_{};  // joint -> silhouette end, extremities only
   double figure_height_px_ = 0;
+  float growth_ = 1;  // image scale over the start's (>= 1)
+  float start_torso_px_ = 0, start_silhouette_px_ = 0;
+  // The last growth_window frames' torso and silhouette-height ratios over the start, oldest first.
+  std::vector<float> torso_over_start_, silhouette_over_start_;
   cv::Mat previous_image_;
   std::vector<cv::Mat> previous_pyramid_;
   Pose2D previous_pose_;
@@ -131,6 +159,7 @@ class JointTracker {
   std::array<cv::Point2f, body::kJointCount> velocity_px_{};
   std::array<cv::Mat, body::kJointCount> template_;  // last good patch (normalised image)
   std::array<bool, body::kJointCount> lost_{};
+  std::array<int, body::kJointCount> frames_since_lost_{};  // Tracks since the joint was last lost
   std::array<cv::Point2f, body::kJointCount> start_from_head_px_{};  // joint - head at Start
   bool head_anchors_ = false;  // KeepShouldersBelowTheHead applies (set by Start)
   std::optional<HandColourModel> hand_colour_;  // learnt by Start

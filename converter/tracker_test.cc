@@ -20,14 +20,16 @@ constexpr double kHeight = 1.75;
 constexpr double kPixelsPerMetre = 100;
 const cv::Size kImageSize(320, 240);
 const cv::Point2f kStep(1.2f, 0.6f);  // figure motion per frame, pixels
+const cv::Point2f kGrowthCentre(140, 112);  // image point a growing figure is scaled about (its middle)
 
-// The rest body in the image, its feet near the bottom.
-Pose2D RestImagePose(cv::Point2f shift) {
+// The rest body in the image, its feet near the bottom, shifted and then scaled about kGrowthCentre.
+Pose2D RestImagePose(cv::Point2f shift, float scale = 1) {
   const auto rest = body::StandardRestPositions(kHeight);
   Pose2D pose;
   for (int j = 0; j < body::kJointCount; ++j) {
-    pose.joint_in_image_px[j] = cv::Point2f(static_cast<float>(140 + kPixelsPerMetre * rest[j].x),
-                                            static_cast<float>(200 - kPixelsPerMetre * rest[j].y)) + shift;
+    const cv::Point2f at_start(static_cast<float>(140 + kPixelsPerMetre * rest[j].x),
+                               static_cast<float>(200 - kPixelsPerMetre * rest[j].y));
+    pose.joint_in_image_px[j] = kGrowthCentre + (at_start + shift - kGrowthCentre) * scale;
     pose.confidence[j] = 1;
   }
   return pose;
@@ -72,8 +74,10 @@ class MovingTexture {
     cv::GaussianBlur(noise, texture_, cv::Size(), 2.0);
     cv::normalize(texture_, texture_, 20, 235, cv::NORM_MINMAX);
   }
-  cv::Mat Frame(cv::Point2f shift) const {
-    const cv::Matx23d m(1, 0, shift.x - 50, 0, 1, shift.y - 50);
+  // The texture as the figure moves: shifted, then scaled about kGrowthCentre (as RestImagePose).
+  cv::Mat Frame(cv::Point2f shift, float scale = 1) const {
+    const cv::Matx23d m(scale, 0, scale * (shift.x - 50 - kGrowthCentre.x) + kGrowthCentre.x, 0, scale,
+                        scale * (shift.y - 50 - kGrowthCentre.y) + kGrowthCentre.y);
     cv::Mat frame;
     cv::warpAffine(texture_, frame, m, kImageSize, cv::INTER_LINEAR);
     return frame;
@@ -90,16 +94,24 @@ struct TrackRun {
   std::vector<std::array<bool, body::kJointCount>> lost;
 };
 
+// How the figure moves per frame: a shift in pixels, and a growth by this fraction of its start size
+// (coming toward the camera).
+struct Motion {
+  cv::Point2f step_px = kStep;
+  float growth_per_frame = 0;
+};
+
 // Tracks `frames` frames of the moving texture; `edit(frame_index, image, mask)` alters a frame first.
 template <typename Edit>
-TrackRun TrackMovingFigure(int frames, Edit edit, const TrackerOptions& options = {}) {
+TrackRun TrackMovingFigure(int frames, Edit edit, const TrackerOptions& options = {}, Motion motion = {}) {
   const MovingTexture texture;
   JointTracker tracker(options, BoneLengthsPx());
   TrackRun run;
   for (int f = 0; f < frames; ++f) {
-    const cv::Point2f shift = kStep * static_cast<float>(f);
-    const Pose2D truth = RestImagePose(shift);
-    cv::Mat image = texture.Frame(shift), mask = FigureMask(truth);
+    const cv::Point2f shift = motion.step_px * static_cast<float>(f);
+    const float scale = 1 + motion.growth_per_frame * static_cast<float>(f);
+    const Pose2D truth = RestImagePose(shift, scale);
+    cv::Mat image = texture.Frame(shift, scale), mask = FigureMask(truth);
     edit(f, truth, &image, &mask);
     if (f == 0) {
       tracker.Start(image, truth, mask);
@@ -220,6 +232,27 @@ TEST(Tracker, LostHeadMovesWithItsNeck) {
   const auto [with, without] = WorstErrorOfAHiddenJoint(body::kHead, 25, follow, velocity_only);
   EXPECT_LT(with, 1.0f);
   EXPECT_GT(without, 3.0f);
+}
+
+// A figure coming toward the camera grows 25 % in 80 frames, as walk-perspective's does in 140. With the bone bounds in the first frame's
+// pixels the limbs are held back (the ankles end up well above the feet); following the growth, they stay
+// on track.
+TEST(Tracker, BoneBoundsFollowAFigureGrowingInTheImage) {
+  const auto no_edit = [](int, const Pose2D&, cv::Mat*, cv::Mat*) {};
+  TrackerOptions fixed;
+  fixed.growth_window = 0;
+  const Motion coming_closer{.step_px = {0.5f, 0}, .growth_per_frame = 0.25f / 80};
+  const TrackRun following = TrackMovingFigure(81, no_edit, TrackerOptions{}, coming_closer);
+  const TrackRun held = TrackMovingFigure(81, no_edit, fixed, coming_closer);
+  float worst_following = 0, worst_held = 0;
+  for (int j : body::kTrackedJoints) {
+    worst_following = std::max(worst_following, Distance(following.tracked.back().joint_in_image_px[j],
+                                                         following.truth.back().joint_in_image_px[j]));
+    worst_held = std::max(worst_held, Distance(held.tracked.back().joint_in_image_px[j],
+                                               held.truth.back().joint_in_image_px[j]));
+  }
+  EXPECT_LT(worst_following, 3.0f);
+  EXPECT_GT(worst_held, 12.0f);  // what following buys: the ankles are 17 px short
 }
 
 TEST(Tracker, JointOutsideTheSilhouetteIsPulledBackIn) {
@@ -375,6 +408,36 @@ TEST(Tracker, ShouldersDraggedUpByTheArmsStayBelowTheHead) {
     EXPECT_GT(p[j].y - dragged.joint_in_image_px[j].y, 10.0f) << body::kFileNames[j];  // what the rule buys
     EXPECT_LT(kept.confidence[j], 1.0f) << body::kFileNames[j];
   }
+}
+
+// The left ankle has followed the right leg (the legs crossed in a side view) onto its lower shin, and is
+// lost there in the next frame while the right ankle is tracked and the silhouette shows two separate
+// feet: it goes to the empty one.
+TEST(Tracker, AnAnkleOnTheOtherLegGoesToTheEmptyFoot) {
+  const MovingTexture texture;
+  const Pose2D truth = RestImagePose(kStep);
+  const cv::Point2f right_ankle = truth.joint_in_image_px[body::kRightAnkle];
+  Pose2D start = RestImagePose({0, 0});
+  // 26 px up the shin: out of the right ankle's LK window, so that the cover below hides the left alone.
+  start.joint_in_image_px[body::kLeftAnkle] = start.joint_in_image_px[body::kRightAnkle] + cv::Point2f(0, -26);
+  cv::Mat next = texture.Frame(kStep);
+  cv::Mat cover(21, 21, CV_8U);
+  cv::RNG(5).fill(cover, cv::RNG::UNIFORM, 0, 256);  // unrelated texture over where the left ankle sits
+  const cv::Point c(start.joint_in_image_px[body::kLeftAnkle] + kStep);
+  cover.copyTo(next(cv::Rect(c.x - 10, c.y - 10, 21, 21)));
+  const cv::Mat mask = FigureMask(truth);
+  const auto track = [&](const TrackerOptions& options) {
+    JointTracker tracker(options, BoneLengthsPx());
+    tracker.Start(texture.Frame({0, 0}), start, FigureMask(RestImagePose({0, 0})));
+    const Pose2D out = tracker.Track(next, mask);
+    return out.joint_in_image_px[body::kLeftAnkle];
+  };
+  TrackerOptions without;
+  without.two_feet = false;
+  const float feet_apart_px = Distance(truth.joint_in_image_px[body::kLeftAnkle], right_ankle);
+  ASSERT_GT(feet_apart_px, 15.0f);
+  EXPECT_LT(Distance(track(TrackerOptions{}), truth.joint_in_image_px[body::kLeftAnkle]), 8.0f);
+  EXPECT_GT(Distance(track(without), truth.joint_in_image_px[body::kLeftAnkle]), 20.0f);  // still on the right leg
 }
 
 TEST(Tracker, DeriveTorsoJointsUsesTheAnthropometricProportions) {
