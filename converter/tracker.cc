@@ -55,8 +55,8 @@ bool TrackerOptions::Check() const {
          doubtful_confidence_factor <= 1 && normalise_sigma_px >= 0 && normalise_std_floor > 0 &&
          reacquire_ncc <= 1 && search_radius_px >= 0 && lost_velocity_decay >= 0 && lost_velocity_decay <= 1 &&
          lost_confidence_factor >= 0 && lost_confidence_factor <= 1 && mask_search_px >= 0 && bone_slack >= 0 &&
-         growth_window >= 0 && growth_deadband >= 0 && feet_band >= 0 && feet_band < 1 && feet_ground >= 0 &&
-         feet_min_area >= 0 &&
+         growth_window_frames >= 0 && growth_deadband >= 0 && growth_deadband < 1 && feet_band >= 0 &&
+         feet_band < 1 && feet_ground >= 0 && feet_ground <= 1 && feet_min_area >= 0 && feet_min_area <= 1 &&
          extremity_slack >= 0 && extremity_slack < 1 && extremity_cone_cos < 1 && extremity_fan_deg >= 0 &&
          extremity_min_limb >= 0 &&
          arm_upper_arm_cone_deg >= 0 && arm_upper_arm_cone_deg < 180 && min_below_head >= 0 && min_below_head < 1 &&
@@ -182,19 +182,23 @@ float TorsoPx(const Pose2D& pose) {
 
 }  // namespace
 
-void JointTracker::FollowGrowth(const Pose2D& pose, const cv::Mat& mask) {
-  if (options_.growth_window <= 0 || start_torso_px_ <= 0 || start_silhouette_px_ <= 0 || mask.empty()) return;
+void JointTracker::FollowGrowth(const Pose2D& pose, const cv::Rect& silhouette) {
+  if (options_.growth_window_frames <= 0 || start_torso_px_ <= 0 || start_silhouette_px_ <= 0 ||
+      silhouette.empty()) {
+    return;
+  }
   const auto median_of_window = [&](std::vector<float>* ratios, float ratio) {
     ratios->push_back(ratio);
-    if (ratios->size() > static_cast<size_t>(options_.growth_window)) ratios->erase(ratios->begin());
+    if (ratios->size() > static_cast<size_t>(options_.growth_window_frames)) ratios->erase(ratios->begin());
     std::vector<float> sorted = *ratios;
-    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-    return sorted[sorted.size() / 2];
+    const size_t lower_middle = (sorted.size() - 1) / 2;  // an even window takes the lower of the two
+    std::nth_element(sorted.begin(), sorted.begin() + lower_middle, sorted.end());
+    return sorted[lower_middle];
   };
   const float torso = median_of_window(&torso_over_start_, TorsoPx(pose) / start_torso_px_);
-  const float silhouette =
-      median_of_window(&silhouette_over_start_, static_cast<float>(cv::boundingRect(mask).height) / start_silhouette_px_);
-  growth_ = std::max(1.0f, std::min(torso, silhouette) - static_cast<float>(options_.growth_deadband));
+  const float height =
+      median_of_window(&silhouette_over_start_, static_cast<float>(silhouette.height) / start_silhouette_px_);
+  growth_ = std::max(1.0f, std::min(torso, height) - static_cast<float>(options_.growth_deadband));
   for (int j = 0; j < kJoints; ++j) {
     image_bone_max_px_[j] = start_bone_max_px_[j] * growth_;
     end_length_px_[j] = start_end_length_px_[j] * growth_;
@@ -240,6 +244,15 @@ void JointTracker::StoreTemplates(const cv::Mat& image, const Pose2D& pose, bool
 }
 
 void JointTracker::Start(const cv::Mat& gray, const Pose2D& pose, const cv::Mat& mask, const cv::Mat& frame_bgr) {
+  // Back to the start's bounds first: the hand colour below is sized by them.
+  image_bone_max_px_ = start_bone_max_px_;
+  end_length_px_ = start_end_length_px_;
+  figure_height_px_ = start_figure_height_px_;
+  growth_ = 1;
+  start_torso_px_ = TorsoPx(pose);
+  start_silhouette_px_ = mask.empty() ? 0.0f : static_cast<float>(cv::boundingRect(mask).height);
+  torso_over_start_.clear();
+  silhouette_over_start_.clear();
   hand_colour_.reset();
   if (options_.hand_colour) {
     hand_colour_ = LearnHandColour(frame_bgr, pose, mask, end_length_px_[body::kLeftWrist], options_.hand_colour_options);
@@ -249,14 +262,6 @@ void JointTracker::Start(const cv::Mat& gray, const Pose2D& pose, const cv::Mat&
   previous_pose_ = pose;
   for (int j = 0; j < kJoints; ++j) start_confidence_[j] = std::max(pose.confidence[j], 0.5f);
   for (int j = 0; j < kJoints; ++j) start_from_head_px_[j] = pose.joint_in_image_px[j] - pose.joint_in_image_px[body::kHead];
-  image_bone_max_px_ = start_bone_max_px_;
-  end_length_px_ = start_end_length_px_;
-  figure_height_px_ = start_figure_height_px_;
-  growth_ = 1;
-  start_torso_px_ = TorsoPx(pose);
-  start_silhouette_px_ = mask.empty() ? 0.0f : static_cast<float>(cv::boundingRect(mask).height);
-  torso_over_start_.clear();
-  silhouette_over_start_.clear();
   // The head anchors the shoulders only if it was placed with confidence and sits a plausible height above
   // them (a head placed on the background would pin the shoulders to a wrong point every frame).
   const float neck_below_px = start_from_head_px_[body::kNeck].y;
@@ -430,14 +435,13 @@ void JointTracker::ApplyArmEnds(const cv::Mat& mask, Pose2D* pose) {
   }
 }
 
-void JointTracker::ApplyFeet(const cv::Mat& mask, Pose2D* pose) {
+void JointTracker::ApplyFeet(const cv::Mat& mask, const cv::Rect& extent, Pose2D* pose) {
   if (!options_.two_feet || mask.empty() || figure_height_px_ <= 0) return;
   auto& p = pose->joint_in_image_px;
   const int ankles[2] = {body::kLeftAnkle, body::kRightAnkle};
-  const cv::Rect extent = cv::boundingRect(mask);
   const float hip_y = 0.5f * (p[body::kLeftHip].y + p[body::kRightHip].y);
   const float sole_y = static_cast<float>(extent.br().y - 1);
-  // Only a body on its feet: the ankles well below the hips.
+  // Only a body on its feet: the sole half a leg below the hips, and the ankles below them.
   const float leg_px = image_bone_max_px_[body::kLeftKnee] + image_bone_max_px_[body::kLeftAnkle];
   if (sole_y - hip_y < 0.5f * leg_px || p[ankles[0]].y < hip_y || p[ankles[1]].y < hip_y) return;
   const int top = std::max(extent.y, static_cast<int>(hip_y + options_.feet_band * (sole_y - hip_y)));
@@ -447,10 +451,14 @@ void JointTracker::ApplyFeet(const cv::Mat& mask, Pose2D* pose) {
   const int count = cv::connectedComponentsWithStats(mask(band), labels, stats, centroids, 8, CV_32S);
   // The blobs that reach down near the sole (label 0 is the background): exactly two feet, of like size
   // (Pose2Sim cam01's mask has a cable by the standing foot, a fifth of its area).
+  const auto bottom_row = [&](int label) {  // band-local
+    return stats.at<int>(label, cv::CC_STAT_TOP) + stats.at<int>(label, cv::CC_STAT_HEIGHT) - 1;
+  };
   std::vector<int> blobs;
   for (int label = 1; label < count; ++label) {
-    const int bottom = band.y + stats.at<int>(label, cv::CC_STAT_TOP) + stats.at<int>(label, cv::CC_STAT_HEIGHT) - 1;
-    if (sole_y - bottom <= options_.feet_ground * figure_height_px_) blobs.push_back(label);
+    if (sole_y - static_cast<float>(band.y + bottom_row(label)) <= options_.feet_ground * figure_height_px_) {
+      blobs.push_back(label);
+    }
   }
   std::sort(blobs.begin(), blobs.end(), [&](int a, int b) {
     return stats.at<int>(a, cv::CC_STAT_AREA) > stats.at<int>(b, cv::CC_STAT_AREA);
@@ -459,12 +467,21 @@ void JointTracker::ApplyFeet(const cv::Mat& mask, Pose2D* pose) {
       stats.at<int>(blobs[1], cv::CC_STAT_AREA) < options_.feet_min_area * stats.at<int>(blobs[0], cv::CC_STAT_AREA)) {
     return;
   }
-  // Which blob each ankle is on: the one it is in, else the nearer by bounding box.
+  // Which blob each ankle is on: the one it is in (by label: the boxes of crossed legs overlap), else the
+  // nearer by bounding box.
   const auto blob_of = [&](cv::Point2f q) {
+    const cv::Point at(cvRound(q.x) - band.x, cvRound(q.y) - band.y);
+    if (at.x >= 0 && at.y >= 0 && at.x < labels.cols && at.y < labels.rows) {
+      const int label = labels.at<int>(at);
+      for (int i = 0; i < 2; ++i) {
+        if (label == blobs[i]) return i;
+      }
+    }
     float best = 1e30f;
     int which = -1;
     for (int i = 0; i < 2; ++i) {
-      const cv::Rect box(band.x + stats.at<int>(blobs[i], cv::CC_STAT_LEFT), band.y + stats.at<int>(blobs[i], cv::CC_STAT_TOP),
+      const cv::Rect box(band.x + stats.at<int>(blobs[i], cv::CC_STAT_LEFT),
+                         band.y + stats.at<int>(blobs[i], cv::CC_STAT_TOP),
                          stats.at<int>(blobs[i], cv::CC_STAT_WIDTH), stats.at<int>(blobs[i], cv::CC_STAT_HEIGHT));
       const float dx = std::max({static_cast<float>(box.x) - q.x, 0.0f, q.x - static_cast<float>(box.br().x - 1)});
       const float dy = std::max({static_cast<float>(box.y) - q.y, 0.0f, q.y - static_cast<float>(box.br().y - 1)});
@@ -477,16 +494,15 @@ void JointTracker::ApplyFeet(const cv::Mat& mask, Pose2D* pose) {
   // The suspect: lost more recently (it came onto this foot by losing its own); a tie says nothing.
   if (on[0] != on[1] || frames_since_lost_[ankles[0]] == frames_since_lost_[ankles[1]]) return;
   const int ankle = frames_since_lost_[ankles[0]] < frames_since_lost_[ankles[1]] ? ankles[0] : ankles[1];
-  // The empty blob's lowest point: the middle of its bottom row.
-  const int empty = blobs[1 - on[0]];
-  const int bottom_row = stats.at<int>(empty, cv::CC_STAT_TOP) + stats.at<int>(empty, cv::CC_STAT_HEIGHT) - 1;
+  // The middle of the empty blob's bottom row (mid-sole; seen from the side, ahead of the ankle).
+  const int empty = blobs[1 - on[0]], row = bottom_row(empty);
   int sum_x = 0, n = 0;
   for (int x = 0; x < labels.cols; ++x) {
-    if (labels.at<int>(bottom_row, x) == empty) sum_x += x, ++n;
+    if (labels.at<int>(row, x) == empty) sum_x += x, ++n;
   }
   if (n == 0) return;
-  p[ankle] = cv::Point2f(static_cast<float>(band.x + sum_x / n),
-                         static_cast<float>(band.y + bottom_row) - end_length_px_[ankle]);
+  p[ankle] = cv::Point2f(static_cast<float>(band.x) + static_cast<float>(sum_x) / static_cast<float>(n),
+                         static_cast<float>(band.y + row) - end_length_px_[ankle]);
   velocity_px_[ankle] = cv::Point2f(0, 0);
   pose->confidence[ankle] *= options_.corrected_confidence_factor;
   lost_[ankle] = false;  // placed: the bone rule moves its (lost) knee to it, not it back to the knee
@@ -617,6 +633,9 @@ void JointTracker::FollowParents(const std::array<cv::Point2f, body::kJointCount
 }
 
 Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask, const cv::Mat& frame_bgr) {
+  // Every rule of this frame sees one scale: the torso as last tracked, the silhouette as it is now.
+  const cv::Rect silhouette = mask.empty() ? cv::Rect() : cv::boundingRect(mask);
+  FollowGrowth(previous_pose_, silhouette);
   const cv::Mat image = Prepare(gray);
   std::vector<cv::Mat> pyramid = Pyramid(image);
   std::vector<cv::Point2f> from, forward, backward;
@@ -685,7 +704,6 @@ Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask, const cv::M
   KeepShouldersBelowTheHead(&pose);
   if (options_.rigid_torso) FollowTorsoPlates(&pose);
   if (options_.limb_follows_parent) FollowParents(velocity_before, &pose);
-  FollowGrowth(pose, mask);
   // Silhouette first (the limb-end rays start inside it), then the limb ends, then the bone bounds, and the
   // silhouette again for a joint the bone rule pulled out of it (e.g. into the gap of a bent elbow).
   const auto pull_inside = [&] {
@@ -698,7 +716,7 @@ Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask, const cv::M
   pull_inside();
   ApplyHandColour(frame_bgr, mask, &pose);
   ApplyArmEnds(mask, &pose);
-  ApplyFeet(mask, &pose);
+  ApplyFeet(mask, silhouette, &pose);
   ApplyExtremities(mask, &pose);
   ApplyBoneLimits(&pose);
   pull_inside();

@@ -28,8 +28,9 @@ struct TrackerOptions {
   // A lost neck, shoulder or hip follows the similarity transform of the torso joints still tracked.
   bool rigid_torso = true;
   // The neck and shoulders stay below the head: one whose height below it falls under this x its height
-  // at the start has been dragged up by a raised arm, and is put back where it was relative to the head.
-  // Not scaled for a figure that shrinks with distance (a figure at half its start size would trigger it).
+  // at the start (x the growth, below) has been dragged up by a raised arm, and is put back at its start
+  // offset from the head, x the growth. A figure that shrinks with distance is not followed (the growth is
+  // never below 1), so one at half its start size would trigger it.
   double min_below_head = 0.5;
   // A lost head (with a tracked neck), elbow, knee or ankle moves with its parent plus its decaying motion
   // relative to it.
@@ -53,13 +54,15 @@ struct TrackerOptions {
   int mask_search_px = 60;
   double bone_slack = 0.05;  // image bone may exceed image_bone_max_px by this fraction before clamping
   // A figure coming toward the camera grows in the image, and bounds in the first frame's pixels would hold
-  // its limbs back (walk-perspective grows 21 %). The bone bounds, end lengths and head offsets are scaled by
-  // the figure's growth: the smaller of two ratios over the start, each of which errs upward in its own way,
-  // the tracked torso's length (neck -> hip centre, which has no bone bound; it drifts longer on a plain
-  // shirt, 10 % on walk-across) and the silhouette's height (raised arms add to it). Each is the median over
-  // the last growth_window frames, less growth_deadband, and never below 1: a lean or a crouch shortens the
-  // figure without a change of scale. 0 frames, or no mask: fixed bounds.
-  int growth_window = 15;
+  // its limbs back (walk-perspective ends 1.26 x its first size). The bone bounds, end lengths, head offsets
+  // and the figure height (so the arm-end width, the plates' spread and feet_ground too) are scaled by the
+  // figure's growth: the smaller of two ratios over the start, each of which errs upward in its own way, the
+  // tracked torso's length (neck -> hip centre, which has no bone bound; it drifts longer on a plain shirt,
+  // 10 % on walk-across) and the silhouette's height (raised arms add to it). Each is the median over the
+  // last growth_window_frames frames that had a mask, less growth_deadband, and never below 1: a lean or a
+  // crouch shortens the figure without a change of scale. It is set at the start of each Track, from the
+  // torso as last tracked. 0 frames, or no mask at Start: fixed bounds.
+  int growth_window_frames = 15;
   double growth_deadband = 0.02;
   // Extremities (head, wrists, ankles): the silhouette's end in the limb direction is where a ray from the
   // joint along parent -> joint (and a fan of rays around it) leaves the mask. The joint is kept between
@@ -89,7 +92,8 @@ struct TrackerOptions {
   // Two feet: where the silhouette's lower legs (below feet_band x hip -> sole) are two separate blobs of
   // like area, both reaching within feet_ground x figure height of the sole, and both ankles sit on one of
   // them, the ankle that was lost more recently has followed the other leg (the legs cross in a side view,
-  // and both shoes look alike). It moves to the empty blob's lowest point, an ankle's height above it.
+  // and both shoes look alike). It moves to the middle of the empty blob's bottom row, an ankle's height
+  // above it, and counts as tracked.
   bool two_feet = true;
   double feet_band = 0.6;
   double feet_ground = 0.12;
@@ -120,7 +124,8 @@ class JointTracker {
   // Whether Start learnt a hand colour distinct from the clothes (the cue is on).
   bool has_hand_colour() const { return hand_colour_.has_value(); }
 
-  // Which joints failed the LK / forward-backward / appearance checks in the last Track (re-seeded).
+  // Which joints failed the LK / forward-backward / appearance checks in the last Track and were re-seeded
+  // by prediction (a joint that a rule placed instead, the head rule or the two-feet rule, counts as tracked).
   const std::array<bool, body::kJointCount>& lost() const { return lost_; }
 
  private:
@@ -133,13 +138,13 @@ class JointTracker {
   void ApplyBoneLimits(Pose2D* pose);
   void ApplyExtremities(const cv::Mat& mask, Pose2D* pose);
   void ApplyArmEnds(const cv::Mat& mask, Pose2D* pose);
-  void ApplyFeet(const cv::Mat& mask, Pose2D* pose);
+  void ApplyFeet(const cv::Mat& mask, const cv::Rect& extent, Pose2D* pose);
+  void FollowGrowth(const Pose2D& pose, const cv::Rect& silhouette);
   void ApplyHandColour(const cv::Mat& frame_bgr, const cv::Mat& mask, Pose2D* pose);
   float ArmReachPx(int wrist) const;  // elbow -> fingertip at most in the image: forearm bound + hand
   void StoreTemplates(const cv::Mat& image, const Pose2D& pose, bool all);
 
   TrackerOptions options_;
-  void FollowGrowth(const Pose2D& pose, const cv::Mat& mask);
 
   // The bounds at the start (first frame's pixels) and as scaled by the growth of the figure since.
   std::array<float, body::kJointCount> start_bone_max_px_;
@@ -150,7 +155,7 @@ class JointTracker {
   double figure_height_px_ = 0;
   float growth_ = 1;  // image scale over the start's (>= 1)
   float start_torso_px_ = 0, start_silhouette_px_ = 0;
-  // The last growth_window frames' torso and silhouette-height ratios over the start, oldest first.
+  // The last growth_window_frames frames' torso and silhouette-height ratios over the start, oldest first.
   std::vector<float> torso_over_start_, silhouette_over_start_;
   cv::Mat previous_image_;
   std::vector<cv::Mat> previous_pyramid_;

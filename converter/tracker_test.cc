@@ -234,13 +234,13 @@ TEST(Tracker, LostHeadMovesWithItsNeck) {
   EXPECT_GT(without, 3.0f);
 }
 
-// A figure coming toward the camera grows 25 % in 80 frames, as walk-perspective's does in 140. With the bone bounds in the first frame's
-// pixels the limbs are held back (the ankles end up well above the feet); following the growth, they stay
-// on track.
+// A figure coming toward the camera grows 25 % in 80 frames (walk-perspective grows 26 % in 135). With the
+// bone bounds in the first frame's pixels the limbs are held back (the ankles end up well above the feet);
+// following the growth, they stay on track.
 TEST(Tracker, BoneBoundsFollowAFigureGrowingInTheImage) {
   const auto no_edit = [](int, const Pose2D&, cv::Mat*, cv::Mat*) {};
   TrackerOptions fixed;
-  fixed.growth_window = 0;
+  fixed.growth_window_frames = 0;
   const Motion coming_closer{.step_px = {0.5f, 0}, .growth_per_frame = 0.25f / 80};
   const TrackRun following = TrackMovingFigure(81, no_edit, TrackerOptions{}, coming_closer);
   const TrackRun held = TrackMovingFigure(81, no_edit, fixed, coming_closer);
@@ -252,7 +252,27 @@ TEST(Tracker, BoneBoundsFollowAFigureGrowingInTheImage) {
                                                held.truth.back().joint_in_image_px[j]));
   }
   EXPECT_LT(worst_following, 3.0f);
-  EXPECT_GT(worst_held, 12.0f);  // what following buys: the ankles are 17 px short
+  EXPECT_GT(worst_held, 12.0f);  // what following buys: the worst joints, the ankles, are 17 px short
+}
+
+// Raised arms make the silhouette taller without any change of scale: the torso does not grow, so neither
+// do the bounds, and an ankle that drifted down the shin is still held at its start bound.
+TEST(Tracker, ATallerSilhouetteAloneDoesNotLoosenTheBounds) {
+  const MovingTexture texture;
+  JointTracker tracker(TrackerOptions{}, BoneLengthsPx());
+  Pose2D start = RestImagePose({0, 0});
+  start.joint_in_image_px[body::kRightAnkle].y += 20;
+  tracker.Start(texture.Frame({0, 0}), start, FigureMask(RestImagePose({0, 0})));
+  Pose2D tracked;
+  for (int f = 1; f <= 20; ++f) {
+    const cv::Point2f shift = kStep * static_cast<float>(f);
+    cv::Mat mask = FigureMask(RestImagePose(shift));
+    const cv::Point2f head = RestImagePose(shift).joint_in_image_px[body::kHead];
+    cv::rectangle(mask, cv::Rect(cvRound(head.x) + 20, 0, 12, cvRound(head.y)), 255, -1);  // an arm up to the top
+    tracked = tracker.Track(texture.Frame(shift), mask);
+  }
+  const cv::Point2f shin = tracked.joint_in_image_px[body::kRightAnkle] - tracked.joint_in_image_px[body::kRightKnee];
+  EXPECT_LE(std::hypot(shin.x, shin.y), BoneLengthsPx()[body::kRightAnkle] * (1 + TrackerOptions{}.bone_slack) + 0.01f);
 }
 
 TEST(Tracker, JointOutsideTheSilhouetteIsPulledBackIn) {
@@ -430,13 +450,14 @@ TEST(Tracker, AnAnkleOnTheOtherLegGoesToTheEmptyFoot) {
     JointTracker tracker(options, BoneLengthsPx());
     tracker.Start(texture.Frame({0, 0}), start, FigureMask(RestImagePose({0, 0})));
     const Pose2D out = tracker.Track(next, mask);
+    EXPECT_LT(Distance(out.joint_in_image_px[body::kRightAnkle], right_ankle), 1.5f);  // the tracked one stays
     return out.joint_in_image_px[body::kLeftAnkle];
   };
   TrackerOptions without;
   without.two_feet = false;
   const float feet_apart_px = Distance(truth.joint_in_image_px[body::kLeftAnkle], right_ankle);
   ASSERT_GT(feet_apart_px, 15.0f);
-  EXPECT_LT(Distance(track(TrackerOptions{}), truth.joint_in_image_px[body::kLeftAnkle]), 8.0f);
+  EXPECT_LT(Distance(track(TrackerOptions{}), truth.joint_in_image_px[body::kLeftAnkle]), 4.0f);
   EXPECT_GT(Distance(track(without), truth.joint_in_image_px[body::kLeftAnkle]), 20.0f);  // still on the right leg
 }
 
