@@ -23,6 +23,10 @@ float Distance(cv::Point2f a, cv::Point2f b) { return std::hypot(a.x - b.x, a.y 
 
 double HandPx() { return anthropometry::kHand * kHeight * kPixelsPerMetre; }
 
+struct SwingResult {
+  float wrist_error_px, elbow_error_px;  // at the end of the swing
+};
+
 // The rest body in the image, its feet near the bottom, with the arms hanging a little out from the body
 // (the standard rest pose is a T-pose).
 Pose2D StandingPose() {
@@ -192,7 +196,10 @@ TEST(HandColour, SpecksOfSkinColourOnPrintedClothAreNotAHand) {
 // frames (about 15 px a frame at the wrist), plain skin that LK loses, in front of the shirt, where the
 // silhouette shows no hand. The clothes are textured, so the trunk tracks. With the cue the lost wrist is
 // re-found on the hand; without it, it is not.
-float WristErrorAfterSwing(bool hand_colour) {
+// glued_elbow_px > 0: the tracker starts with the left elbow that far out from the body (as a lost elbow
+// left behind), and still grey texture covers that spot and the wrist's start from frame 1 on, so that
+// both stay lost. swing_frames: how many frames the hand takes to cross.
+SwingResult SwingAcrossTheBelly(bool hand_colour, float glued_elbow_px = 0, float swing_frames = 2) {
   const Pose2D start = StandingPose();
   Pose2D end = start;
   SwingLeftForearmAgainstTheThigh(&end, 1.2f);  // across the belly, in front of the shirt
@@ -218,25 +225,50 @@ float WristErrorAfterSwing(bool hand_colour) {
   const Scene first = render(start);
   cv::Mat gray;
   cv::cvtColor(first.bgr, gray, cv::COLOR_BGR2GRAY);
-  tracker.Start(gray, start, first.mask, first.bgr);
+  Pose2D tracker_start = start;
+  const cv::Point2f elbow = start.joint_in_image_px[body::kLeftElbow];
+  const float outward = elbow.x > start.joint_in_image_px[body::kAbdomen].x ? 1.0f : -1.0f;
+  tracker_start.joint_in_image_px[body::kLeftElbow].x += outward * glued_elbow_px;
+  tracker.Start(gray, tracker_start, first.mask, first.bgr);
   EXPECT_EQ(tracker.has_hand_colour(), hand_colour);
+  cv::Mat grey_cover(21, 21, CV_8U), cover;  // grey texture: nothing of the hands' colour in it
+  cv::RNG(5).fill(grey_cover, cv::RNG::UNIFORM, 0, 256);
+  cv::cvtColor(grey_cover, cover, cv::COLOR_GRAY2BGR);
+  const cv::Point glued(tracker_start.joint_in_image_px[body::kLeftElbow]);
+  const cv::Point wrist_start(start.joint_in_image_px[body::kLeftWrist]);
   Pose2D truth = start, tracked;
   for (int frame = 1; frame <= 8; ++frame) {
-    const float t = std::min(1.0f, frame / 2.0f);
+    const float t = std::min(1.0f, frame / swing_frames);
     truth.joint_in_image_px[body::kLeftWrist] =
         start.joint_in_image_px[body::kLeftWrist] * (1 - t) + end.joint_in_image_px[body::kLeftWrist] * t;
-    const Scene scene = render(truth);
+    Scene scene = render(truth);
+    if (glued_elbow_px > 0) {
+      cover.copyTo(scene.bgr(cv::Rect(glued.x - 10, glued.y - 10, 21, 21)));
+      cover.copyTo(scene.bgr(cv::Rect(wrist_start.x - 10, wrist_start.y - 10, 21, 21)));
+    }
     cv::cvtColor(scene.bgr, gray, cv::COLOR_BGR2GRAY);
     tracked = tracker.Track(gray, scene.mask, scene.bgr);
+    if (glued_elbow_px > 0) EXPECT_TRUE(tracker.lost()[body::kLeftElbow]) << "frame " << frame;
   }
-  return Distance(tracked.joint_in_image_px[body::kLeftWrist], truth.joint_in_image_px[body::kLeftWrist]);
+  return {Distance(tracked.joint_in_image_px[body::kLeftWrist], truth.joint_in_image_px[body::kLeftWrist]),
+          Distance(tracked.joint_in_image_px[body::kLeftElbow], truth.joint_in_image_px[body::kLeftElbow])};
 }
 
 TEST(HandColour, TheTrackerReFindsAFastHandInFrontOfTheBody) {
-  const float with_cue = WristErrorAfterSwing(true), without = WristErrorAfterSwing(false);
+  const float with_cue = SwingAcrossTheBelly(true).wrist_error_px, without = SwingAcrossTheBelly(false).wrist_error_px;
   EXPECT_LT(with_cue, 5.0f);
   EXPECT_GT(without, 2 * with_cue + 5);  // the clip is hard: without the cue the wrist is elsewhere
   std::printf("left wrist error after the swing: %.1f px with the hand-colour cue, %.1f px without\n", with_cue, without);
+}
+
+// The wrist the hand colour placed is kept, and not moved on to a thin end of the silhouette that the
+// arm-end rule finds from a wrong (lost) elbow: with the elbow left 12 px out and the hand crossing in one
+// frame, the arm-end rule took the wrist 13 px up the forearm from the second frame on (10.6 px off at the
+// end, against 3.5 px when it leaves a colour-placed wrist alone).
+TEST(HandColour, AWristPlacedByTheColourIsNotMovedByTheArmEndRule) {
+  const SwingResult swing = SwingAcrossTheBelly(true, 12, 1);
+  EXPECT_LT(swing.wrist_error_px, 5.0f);
+  EXPECT_LT(swing.elbow_error_px, 5.0f);
 }
 
 }  // namespace

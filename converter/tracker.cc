@@ -388,7 +388,8 @@ void JointTracker::ApplyArmEnds(const cv::Mat& mask, Pose2D* pose) {
   for (int wrist : {body::kLeftWrist, body::kRightWrist}) {
     const int elbow = kParents[wrist];
     const float forearm = image_bone_max_px_[wrist];
-    if (forearm <= 0 || hand <= 0) continue;
+    // A wrist the hand colour placed this frame is left alone: the colour is the more specific cue.
+    if (forearm <= 0 || hand <= 0 || placed_by_colour_[wrist]) continue;
     const float reach = ArmReachPx(wrist);
     const float max_exit = static_cast<float>(options_.arm_max_reach) * reach;
     // Thin ends of the mask within the arm's reach, one per run of neighbouring ray directions: the ray of
