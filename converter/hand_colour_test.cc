@@ -197,8 +197,9 @@ TEST(HandColour, SpecksOfSkinColourOnPrintedClothAreNotAHand) {
 // silhouette shows no hand. The clothes are textured, so the trunk tracks. With the cue the lost wrist is
 // re-found on the hand; without it, it is not.
 // glued_elbow_px > 0: the tracker starts with the left elbow that far out from the body (as a lost elbow
-// left behind), and still grey texture covers that spot and the wrist's start from frame 1 on, so that
-// both stay lost. swing_frames: how many frames the hand takes to cross.
+// left behind; the silhouette pulls it to the end of the upper arm on frame 1, still 4-5 px off), and still
+// grey texture covers that spot and the wrist's start from frame 1 on, so that both stay lost (checked).
+// swing_frames: how many frames the hand takes to cross (2: about 15 px a frame at the wrist).
 SwingResult SwingAcrossTheBelly(bool hand_colour, float glued_elbow_px = 0, float swing_frames = 2) {
   const Pose2D start = StandingPose();
   Pose2D end = start;
@@ -248,7 +249,10 @@ SwingResult SwingAcrossTheBelly(bool hand_colour, float glued_elbow_px = 0, floa
     }
     cv::cvtColor(scene.bgr, gray, cv::COLOR_BGR2GRAY);
     tracked = tracker.Track(gray, scene.mask, scene.bgr);
-    if (glued_elbow_px > 0) EXPECT_TRUE(tracker.lost()[body::kLeftElbow]) << "frame " << frame;
+    if (glued_elbow_px > 0) {
+      EXPECT_TRUE(tracker.lost()[body::kLeftElbow]) << "glued elbow, frame " << frame;
+      EXPECT_TRUE(tracker.lost()[body::kLeftWrist]) << "glued elbow, frame " << frame;
+    }
   }
   return {Distance(tracked.joint_in_image_px[body::kLeftWrist], truth.joint_in_image_px[body::kLeftWrist]),
           Distance(tracked.joint_in_image_px[body::kLeftElbow], truth.joint_in_image_px[body::kLeftElbow])};
@@ -262,13 +266,13 @@ TEST(HandColour, TheTrackerReFindsAFastHandInFrontOfTheBody) {
 }
 
 // The wrist the hand colour placed is kept, and not moved on to a thin end of the silhouette that the
-// arm-end rule finds from a wrong (lost) elbow: with the elbow left 12 px out and the hand crossing in one
-// frame, the arm-end rule took the wrist 13 px up the forearm from the second frame on (10.6 px off at the
-// end, against 3.5 px when it leaves a colour-placed wrist alone).
+// arm-end rule finds from a wrong (lost) elbow: with the elbow started 12 px out and the hand crossing in
+// one frame, the arm-end rule took the wrist 13 px up the forearm from the second frame on (10.6 px off at
+// the end, against 3.5 px when it leaves a colour-placed wrist alone).
 TEST(HandColour, AWristPlacedByTheColourIsNotMovedByTheArmEndRule) {
   const SwingResult swing = SwingAcrossTheBelly(true, 12, 1);
   EXPECT_LT(swing.wrist_error_px, 5.0f);
-  EXPECT_LT(swing.elbow_error_px, 5.0f);
+  EXPECT_GT(swing.elbow_error_px, 2.0f);  // the premise: the elbow the arm-end rule works from is off
 }
 
 }  // namespace

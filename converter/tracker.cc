@@ -614,7 +614,7 @@ void JointTracker::FollowTorsoPlates(Pose2D* pose) {
 // decaying velocity of the joint alone loses (walk-perspective's lost head stayed put while the body came
 // toward the camera, and ended 90 px low, under the neck). Parents come first, so a chain follows its root.
 // Not the wrists: a waving hand's relative motion overshoots (byebye's right wrist 4.6 -> 5.7 %), and the
-// arm-end rule re-seeds them from the silhouette anyway.
+// hand-colour and arm-end rules re-seed them anyway.
 void JointTracker::FollowParents(const std::array<cv::Point2f, body::kJointCount>& velocity_before,
                                  Pose2D* pose) {
   for (int j : {body::kHead, body::kLeftElbow, body::kRightElbow, body::kLeftKnee, body::kLeftAnkle,
@@ -715,7 +715,7 @@ Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask, const cv::M
     }
   };
   pull_inside();
-  ApplyHandColour(frame_bgr, mask, &pose);
+  ApplyHandColour(frame_bgr, mask, &pose);  // first: it sets placed_by_colour_, which the next two read
   ApplyArmEnds(mask, &pose);
   ApplyFeet(mask, silhouette, &pose);
   ApplyExtremities(mask, &pose);

@@ -49,7 +49,8 @@ struct TrackerOptions {
   float lost_confidence_factor = 0.5f;  // confidence x this per lost frame
   float reacquired_confidence_factor = 0.8f;
   float confidence_gain = 0.2f;         // per well-tracked frame, up to the joint's start confidence
-  float corrected_confidence_factor = 0.8f;  // a joint moved by the bone, extremity, arm-end, hand-colour or head rule
+  // A joint moved by the bone, extremity, arm-end, hand-colour, two-feet, head or silhouette rule.
+  float corrected_confidence_factor = 0.8f;
   // Silhouette: a joint outside the mask moves to the nearest mask pixel within this radius.
   int mask_search_px = 60;
   double bone_slack = 0.05;  // image bone may exceed image_bone_max_px by this fraction before clamping
@@ -81,7 +82,8 @@ struct TrackerOptions {
   // arm_ray_step_deg that leave the mask as a thin end (width <= arm_end_width x figure height, at hand
   // length before the exit) between min_reach and max_reach x (forearm + hand) mark where the hand is; the
   // wrist moves to the nearest such end (hand length before it) when it is farther than arm_end_snap x
-  // hand length from it. No end (a hand in front of the body) keeps the track.
+  // hand length from it. No end (a hand in front of the body) keeps the track, and a wrist the hand colour
+  // placed this frame is left alone.
   double arm_ray_step_deg = 5;
   double arm_end_width = 0.075;
   double arm_min_reach = 0.55, arm_max_reach = 1.1;
@@ -98,8 +100,10 @@ struct TrackerOptions {
   double feet_band = 0.6;
   double feet_ground = 0.12;
   double feet_min_area = 0.5;  // the smaller blob has at least this x the larger one's area
-  // A lost wrist is re-seeded at the tip of the hand-coloured blob within the arm's reach (hand_colour.h),
-  // before the thin-end and extremity rules, when the first frame's hands differ from the clothes.
+  // A lost wrist is re-seeded a hand length back from the tip of the hand-coloured blob within the arm's
+  // reach (hand_colour.h), when the first frame's hands differ from the clothes; the arm-end and extremity
+  // rules then leave it alone that frame. It still counts as lost (lost()), so the bone rule moves it, not
+  // a lost elbow.
   bool hand_colour = true;
   HandColourOptions hand_colour_options;
   bool Check() const;
