@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include <fmt/format.h>
 #include <glm/geometric.hpp>
@@ -225,10 +226,7 @@ std::vector<double> ScaleOverFirst(const std::vector<Pose2D>& poses, int first_f
     for (int k = std::max(0, first_frame - kMinHalfWindow); k <= std::min(frames - 1, first_frame + kMinHalfWindow); ++k) {
       if (seen(poses[k], kBounds[i])) near.push_back(length_px(poses[k], kBounds[i]));
     }
-    if (!near.empty() && seen(poses[first_frame], kBounds[i])) {
-      std::nth_element(near.begin(), near.begin() + near.size() / 2, near.end());
-      reference_px[i] = near[near.size() / 2];
-    }
+    if (!near.empty() && seen(poses[first_frame], kBounds[i])) reference_px[i] = Percentile(std::move(near), 0.5);
   }
   std::vector<double> raw(frames, std::numeric_limits<double>::quiet_NaN());  // NaN: no bound seen
   for (int t = 0; t < frames; ++t) {
@@ -245,9 +243,7 @@ std::vector<double> ScaleOverFirst(const std::vector<Pose2D>& poses, int first_f
     for (int k = std::max(0, t - half); k <= std::min(frames - 1, t + half); ++k) {
       if (!std::isnan(raw[k])) window.push_back(raw[k]);
     }
-    if (window.empty()) continue;
-    std::nth_element(window.begin(), window.begin() + window.size() / 2, window.end());
-    median[t] = window[window.size() / 2];
+    if (!window.empty()) median[t] = Percentile(std::move(window), 0.5);
   }
   std::vector<double> ratio(frames);
   for (int t = 0; t < frames; ++t) {
