@@ -142,26 +142,29 @@ std::optional<HandColourModel> LearnHandColour(const cv::Mat& frame_bgr, const P
   return model;
 }
 
-bool FindHandTip(const cv::Mat& frame_bgr, const cv::Mat& mask, const HandColourModel& model, cv::Point2f elbow_px,
-                 float reach_px, cv::Point2f head_px, cv::Point2f neck_px, float head_radius_px, cv::Point2f predicted_px,
-                 const HandColourOptions& options, cv::Point2f* tip_px) {
+std::optional<HandTip> FindHandTip(const cv::Mat& frame_bgr, const cv::Mat& mask, const HandColourModel& model,
+                                   const HandSearch& search, const HandColourOptions& options) {
+  const cv::Point2f elbow = search.elbow_px;
+  const float reach = search.reach_px;
   const size_t bins = 256 / std::max(1, options.bin_levels);
   if (!options.Check() || !InputsFit(frame_bgr, mask) || model.bin_levels != options.bin_levels ||
-      model.is_hand.size() != bins * bins || !(reach_px >= 2) ||
-      !(reach_px <= std::max(frame_bgr.cols, frame_bgr.rows)) || !(std::isfinite(elbow_px.x) && std::isfinite(elbow_px.y))) {
-    return false;
+      model.is_hand.size() != bins * bins || !(reach >= 2) || !(reach <= std::max(frame_bgr.cols, frame_bgr.rows)) ||
+      !(std::isfinite(elbow.x) && std::isfinite(elbow.y))) {
+    return std::nullopt;
   }
-  const cv::Rect box = cv::Rect(cvFloor(elbow_px.x - reach_px), cvFloor(elbow_px.y - reach_px),
-                                cvCeil(2 * reach_px) + 1, cvCeil(2 * reach_px) + 1) &
+  const cv::Rect box = cv::Rect(cvFloor(elbow.x - reach), cvFloor(elbow.y - reach), cvCeil(2 * reach) + 1,
+                                cvCeil(2 * reach) + 1) &
                        cv::Rect(0, 0, frame_bgr.cols, frame_bgr.rows);
-  if (box.area() == 0) return false;
+  if (box.area() == 0) return std::nullopt;
   // Searched: the silhouette within reach of the elbow, less the face and neck.
-  const cv::Point offset = box.tl();
+  const cv::Point2f offset = box.tl();
   cv::Mat region(box.size(), CV_8U, cv::Scalar(0));
-  cv::circle(region, cv::Point2f(elbow_px) - cv::Point2f(offset), cvRound(reach_px), cv::Scalar(255), cv::FILLED);
-  if (std::isfinite(head_px.x + head_px.y + neck_px.x + neck_px.y + head_radius_px)) {
-    cv::line(region, head_px - cv::Point2f(offset), neck_px - cv::Point2f(offset), cv::Scalar(0),
-             cvRound(std::clamp(2.0f * head_radius_px, 1.0f, 2.0f * static_cast<float>(std::max(box.width, box.height)))));
+  cv::circle(region, elbow - offset, cvRound(reach), cv::Scalar(255), cv::FILLED);
+  const cv::Point2f head = search.head_px, neck = search.neck_px;
+  if (std::isfinite(head.x + head.y + neck.x + neck.y + search.head_radius_px)) {
+    const float box_px = static_cast<float>(std::max(box.width, box.height));
+    const float width = std::clamp(2.0f * search.head_radius_px, 1.0f, 2.0f * box_px);
+    cv::line(region, head - offset, neck - offset, cv::Scalar(0), cvRound(width));
   }
   region &= mask(box);
   cv::Mat ycrcb;
@@ -171,26 +174,38 @@ bool FindHandTip(const cv::Mat& frame_bgr, const cv::Mat& mask, const HandColour
   HandMap(model, ycrcb, region, options, &labels, &count);
   std::vector<float> farthest(count, -1);
   std::vector<cv::Point2f> tips(count);
+  std::vector<bool> other_hand(count, false);
+  const bool exclude_other =
+      std::isfinite(search.other_wrist_px.x + search.other_wrist_px.y) && search.other_hand_radius_px > 0;
   for (int y = 0; y < box.height; ++y) {
     for (int x = 0; x < box.width; ++x) {
       const int label = labels.at<int>(y, x);
       if (label == 0) continue;
-      const cv::Point2f q(static_cast<float>(offset.x + x), static_cast<float>(offset.y + y));
-      const float d = std::hypot(q.x - elbow_px.x, q.y - elbow_px.y);
+      const cv::Point2f q(offset.x + static_cast<float>(x), offset.y + static_cast<float>(y));
+      if (exclude_other &&
+          std::hypot(q.x - search.other_wrist_px.x, q.y - search.other_wrist_px.y) <= search.other_hand_radius_px) {
+        other_hand[label] = true;
+      }
+      const float d = std::hypot(q.x - elbow.x, q.y - elbow.y);
       if (d > farthest[label]) farthest[label] = d, tips[label] = q;
     }
   }
-  // Nearest the prediction (a NaN prediction: the first blob).
-  int chosen = 0;
-  float best = 0;
-  for (int label = 1; label < count; ++label) {
-    if (farthest[label] < 0) continue;
-    const float d = std::hypot(tips[label].x - predicted_px.x, tips[label].y - predicted_px.y);
-    if (chosen == 0 || d < best) best = d, chosen = label;
-  }
-  if (chosen == 0) return false;
-  *tip_px = tips[chosen];
-  return true;
+  // Nearest the prediction (a NaN prediction: the first blob), of the blobs that are not the other hand
+  // when there are any: hands held together, or one behind the other in a side view, make one blob.
+  const auto nearest = [&](bool allow_other) {
+    int chosen = 0;
+    float best = 0;
+    for (int label = 1; label < count; ++label) {
+      if (farthest[label] < 0 || (other_hand[label] && !allow_other)) continue;
+      const float d = std::hypot(tips[label].x - search.predicted_px.x, tips[label].y - search.predicted_px.y);
+      if (chosen == 0 || d < best) best = d, chosen = label;
+    }
+    return chosen;
+  };
+  int chosen = nearest(false);
+  if (chosen == 0) chosen = nearest(true);
+  if (chosen == 0) return std::nullopt;
+  return HandTip{.tip_px = tips[chosen], .shared_with_other_hand = other_hand[chosen]};
 }
 
 }  // namespace vid2rig

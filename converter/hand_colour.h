@@ -6,6 +6,7 @@
 // frame says by how much. Where they do not (a shirtless subject, skin-coloured clothes), the cue is off.
 #pragma once
 
+#include <cmath>
 #include <optional>
 #include <vector>
 
@@ -45,14 +46,36 @@ struct HandColourModel {
 std::optional<HandColourModel> LearnHandColour(const cv::Mat& frame_bgr, const Pose2D& pose, const cv::Mat& mask,
                                                double hand_length_px, const HandColourOptions& options);
 
-// The tip of the hand-coloured blob reachable from the elbow: the blob pixel farthest from `elbow_px`,
-// within `reach_px`, inside the silhouette and away from the face and neck (skin too: closer than
-// `head_radius_px` to the segment head_px -> neck_px is not searched). Of several blobs, the one whose tip
-// is nearest `predicted_px`. Crossed bare forearms make one blob, whose far end may be the other hand.
-// All positions in image pixels. False if no blob is big enough, or on bad input (frame not CV_8UC3, mask
-// not CV_8UC1 of its size, a model not made with these options).
-bool FindHandTip(const cv::Mat& frame_bgr, const cv::Mat& mask, const HandColourModel& model, cv::Point2f elbow_px,
-                 float reach_px, cv::Point2f head_px, cv::Point2f neck_px, float head_radius_px, cv::Point2f predicted_px,
-                 const HandColourOptions& options, cv::Point2f* tip_px);
+// Where to look for one hand, in image pixels.
+struct HandSearch {
+  cv::Point2f elbow_px;  // searched within reach_px of it
+  float reach_px = 0;
+  // The face and neck are skin too: closer than head_radius_px to the segment head_px -> neck_px is not
+  // searched. A NaN head: no exclusion.
+  cv::Point2f head_px{NAN, NAN}, neck_px{NAN, NAN};
+  float head_radius_px = 0;
+  cv::Point2f predicted_px{NAN, NAN};  // of several blobs, the one whose tip is nearest this (NaN: the first)
+  // The other wrist, where it is known: a blob that comes within other_hand_radius_px of it is the other
+  // hand's, and is taken only when there is no other (HandTip::shared_with_other_hand). NaN: none.
+  cv::Point2f other_wrist_px{NAN, NAN};
+  float other_hand_radius_px = 0;
+};
+
+struct HandTip {
+  cv::Point2f tip_px;  // image pixels
+  // The blob also comes within other_hand_radius_px of the other wrist, and no other blob was found: the
+  // hands are together (or one is behind the other in a side view), or this hand is hidden and the blob is
+  // the other one. Weaker evidence, so the tracker lets it move the wrist but not pull the elbow after it.
+  bool shared_with_other_hand = false;
+};
+
+// The tip of the hand-coloured blob reachable from the elbow: the blob pixel farthest from
+// `search.elbow_px`, within `search.reach_px`, inside the silhouette and away from the face and neck. Of
+// several blobs, the one whose tip is nearest `search.predicted_px`, preferring blobs that are not the
+// other hand's. Crossed bare forearms make one blob, whose far end may be the other hand. nullopt if no
+// blob is big enough, or on bad input (frame not CV_8UC3, mask not CV_8UC1 of its size, a model not made
+// with these options).
+std::optional<HandTip> FindHandTip(const cv::Mat& frame_bgr, const cv::Mat& mask, const HandColourModel& model,
+                                   const HandSearch& search, const HandColourOptions& options);
 
 }  // namespace vid2rig

@@ -82,6 +82,35 @@ Scene Draw(const Pose2D& pose, const cv::Scalar& shirt = kShirt, const cv::Scala
   return s;
 }
 
+// Gaussian noise (sigma 18 grey levels) to print on cloth, so that LK can hold it.
+cv::Mat Texture(int seed) {
+  cv::Mat texture(kImageSize, CV_8UC3);
+  cv::RNG(seed).fill(texture, cv::RNG::NORMAL, cv::Scalar::all(0), cv::Scalar::all(18));
+  return texture;
+}
+
+// Draw() with the texture on the shirt and trousers only: the skin, and `plain` (CV_8UC1) if given, stay
+// plain.
+Scene DrawTextured(const Pose2D& pose, const cv::Mat& texture, const cv::Mat& plain = {}) {
+  Scene s = Draw(pose);
+  cv::Mat skin;
+  cv::inRange(s.bgr, kSkin, kSkin, skin);
+  cv::Mat cloth = s.mask & ~skin;
+  if (!plain.empty()) cloth &= ~plain;
+  cv::Mat textured = s.bgr + texture;
+  textured.copyTo(s.bgr, cloth);
+  return s;
+}
+
+// Image bone lengths of a pose, per child joint, for the tracker's bounds.
+std::array<float, body::kJointCount> BonePx(const Pose2D& pose) {
+  std::array<float, body::kJointCount> bone_px{};
+  for (int j = 1; j < body::kJointCount; ++j) {
+    bone_px[j] = Distance(pose.joint_in_image_px[j], pose.joint_in_image_px[body::kParents[j]]);
+  }
+  return bone_px;
+}
+
 // The same pose with the left forearm swung in toward the body, `angle_rad` from hanging straight down
 // (0.35: against the thigh, one blob with the body, so the silhouette has no thin end there). Returns the
 // drawn hand tip.
@@ -96,6 +125,12 @@ cv::Point2f SwingLeftForearmAgainstTheThigh(Pose2D* pose, float angle_rad = 0.35
   return p[body::kLeftWrist] + unit * static_cast<float>(HandPx());
 }
 
+// The left hand's search from the pose's left elbow, with the face and neck excluded within 12 px.
+HandSearch Search(const std::array<cv::Point2f, body::kJointCount>& p, float reach_px, cv::Point2f predicted_px) {
+  return {.elbow_px = p[body::kLeftElbow], .reach_px = reach_px, .head_px = p[body::kHead], .neck_px = p[body::kNeck],
+          .head_radius_px = 12, .predicted_px = predicted_px};
+}
+
 TEST(HandColour, FindsAHandLyingAgainstTheBodyByItsColour) {
   const Pose2D rest = StandingPose();
   const Scene first = Draw(rest);
@@ -108,12 +143,12 @@ TEST(HandColour, FindsAHandLyingAgainstTheBodyByItsColour) {
   const Scene later = Draw(moved);
   const auto& p = moved.joint_in_image_px;
   const float reach = 1.1f * (Distance(p[body::kLeftWrist], p[body::kLeftElbow]) + static_cast<float>(HandPx()));
-  cv::Point2f tip;
   // Predicted where a lost track would leave it: the old wrist position.
-  ASSERT_TRUE(FindHandTip(later.bgr, later.mask, *model, p[body::kLeftElbow], reach, p[body::kHead], p[body::kNeck],
-                          12, rest.joint_in_image_px[body::kLeftWrist], {}, &tip));
+  const std::optional<HandTip> found =
+      FindHandTip(later.bgr, later.mask, *model, Search(p, reach, rest.joint_in_image_px[body::kLeftWrist]), {});
+  ASSERT_TRUE(found.has_value());
   // The drawn hand's round cap reaches half its width (4 px) past the tip; the old wrist is 30 px away.
-  EXPECT_LT(Distance(tip, drawn_tip), 5.0f) << tip << " vs " << drawn_tip;
+  EXPECT_LT(Distance(found->tip_px, drawn_tip), 5.0f) << found->tip_px << " vs " << drawn_tip;
 }
 
 TEST(HandColour, ClothesOfTheHandsColourTurnTheCueOff) {
@@ -151,10 +186,46 @@ TEST(HandColour, TheFaceAndNeckAreNotAHand) {
   cv::line(later.bgr, tip_from, tip_from + cv::Point2f(0, -static_cast<float>(HandPx())), kShirt, 8);
   const float reach = 90;  // covers the head
   ASSERT_LT(Distance(p[body::kHead], p[body::kLeftElbow]), reach);
-  cv::Point2f tip;
-  EXPECT_FALSE(FindHandTip(later.bgr, later.mask, *model, p[body::kLeftElbow], reach, p[body::kHead], p[body::kNeck],
-                           12, p[body::kLeftWrist], {}, &tip))
-      << tip;
+  const std::optional<HandTip> found = FindHandTip(later.bgr, later.mask, *model, Search(p, reach, p[body::kLeftWrist]), {});
+  EXPECT_FALSE(found.has_value()) << found->tip_px;
+}
+
+// A wrist drifted onto the other hand (as Xia old_13's right wrist did, onto the left hand 100 px away)
+// predicts that hand, but its blob comes within half a hand of the other wrist: the own hand's blob is
+// taken while there is one; with the own hand hidden, the other's is taken and flagged as shared.
+TEST(HandColour, TheOtherHandsBlobIsTakenOnlyWhenThereIsNoOther) {
+  const Pose2D rest = StandingPose();
+  const Scene first = Draw(rest);
+  const std::optional<HandColourModel> model = LearnHandColour(first.bgr, rest, first.mask, HandPx(), {});
+  ASSERT_TRUE(model.has_value());
+  Pose2D moved = rest;
+  const cv::Point2f own_tip = SwingLeftForearmAgainstTheThigh(&moved);
+  const auto& p = moved.joint_in_image_px;
+  const cv::Point2f other_wrist = p[body::kRightWrist];
+  const cv::Point2f other_tip = other_wrist + (other_wrist - p[body::kRightElbow]) *
+                                                  static_cast<float>(HandPx() / Distance(other_wrist, p[body::kRightElbow]));
+  const float reach = Distance(p[body::kLeftElbow], other_tip) + 5;  // both hands within reach
+  HandSearch search = Search(p, reach, other_tip);
+  const Scene both = Draw(moved);
+  // The premise: without the other wrist, the blob nearest the prediction is the other hand.
+  const std::optional<HandTip> unaware = FindHandTip(both.bgr, both.mask, *model, search, {});
+  ASSERT_TRUE(unaware.has_value());
+  EXPECT_LT(Distance(unaware->tip_px, other_tip), 6.0f) << unaware->tip_px;
+  search.other_wrist_px = other_wrist;
+  search.other_hand_radius_px = 0.5f * static_cast<float>(HandPx());
+  const std::optional<HandTip> own = FindHandTip(both.bgr, both.mask, *model, search, {});
+  ASSERT_TRUE(own.has_value());
+  EXPECT_LT(Distance(own->tip_px, own_tip), 5.0f) << own->tip_px << " vs " << own_tip;
+  EXPECT_FALSE(own->shared_with_other_hand);
+  // The left hand gloved and sleeved in shirt colour: only the other hand is skin.
+  Scene hidden = Draw(moved, kShirt, kShirt);
+  cv::line(hidden.bgr, p[body::kLeftWrist], own_tip, kShirt, 8);
+  cv::line(hidden.bgr, p[body::kRightElbow], other_wrist, kSkin, 7);
+  cv::line(hidden.bgr, other_wrist, other_tip, kSkin, 8);
+  const std::optional<HandTip> shared = FindHandTip(hidden.bgr, hidden.mask, *model, search, {});
+  ASSERT_TRUE(shared.has_value());
+  EXPECT_LT(Distance(shared->tip_px, other_tip), 6.0f) << shared->tip_px;
+  EXPECT_TRUE(shared->shared_with_other_hand);
 }
 
 // Prints 2 x 2 skin-coloured specks over the clothes (shirt and trousers), on about 1 in 6 of the cells.
@@ -186,10 +257,8 @@ TEST(HandColour, SpecksOfSkinColourOnPrintedClothAreNotAHand) {
   }
   PrintSpecks(&later, kShirt);
   const float reach = 1.1f * (Distance(p[body::kLeftWrist], p[body::kLeftElbow]) + static_cast<float>(HandPx()));
-  cv::Point2f tip;
-  EXPECT_FALSE(FindHandTip(later.bgr, later.mask, *model, p[body::kLeftElbow], reach, p[body::kHead], p[body::kNeck],
-                           12, p[body::kLeftWrist], {}, &tip))
-      << tip;
+  const std::optional<HandTip> found = FindHandTip(later.bgr, later.mask, *model, Search(p, reach, p[body::kLeftWrist]), {});
+  EXPECT_FALSE(found.has_value()) << found->tip_px;
 }
 
 // The tracker end to end: the left forearm swings from hanging beside the body to across the belly in two
@@ -204,25 +273,11 @@ SwingResult SwingAcrossTheBelly(bool hand_colour, float glued_elbow_px = 0, floa
   const Pose2D start = StandingPose();
   Pose2D end = start;
   SwingLeftForearmAgainstTheThigh(&end, 1.2f);  // across the belly, in front of the shirt
-  cv::RNG rng(3);
-  cv::Mat texture(kImageSize, CV_8UC3);
-  rng.fill(texture, cv::RNG::NORMAL, cv::Scalar::all(0), cv::Scalar::all(18));
-  const auto render = [&](const Pose2D& pose) {
-    Scene s = Draw(pose);
-    cv::Mat cloth;  // texture on the shirt and trousers only (the skin stays plain)
-    cv::inRange(s.bgr, kSkin, kSkin, cloth);
-    cloth = s.mask & ~cloth;
-    cv::Mat textured = s.bgr + texture;
-    textured.copyTo(s.bgr, cloth);
-    return s;
-  };
-  std::array<float, body::kJointCount> bone_px{};
-  for (int j = 1; j < body::kJointCount; ++j) {
-    bone_px[j] = Distance(start.joint_in_image_px[j], start.joint_in_image_px[body::kParents[j]]);
-  }
+  const cv::Mat texture = Texture(3);
+  const auto render = [&](const Pose2D& pose) { return DrawTextured(pose, texture); };
   TrackerOptions options;
   options.hand_colour = hand_colour;
-  JointTracker tracker(options, bone_px, kHeight * kPixelsPerMetre);
+  JointTracker tracker(options, BonePx(start), kHeight * kPixelsPerMetre);
   const Scene first = render(start);
   cv::Mat gray;
   cv::cvtColor(first.bgr, gray, cv::COLOR_BGR2GRAY);
@@ -273,6 +328,61 @@ TEST(HandColour, AWristPlacedByTheColourIsNotMovedByTheArmEndRule) {
   const SwingResult swing = SwingAcrossTheBelly(true, 12, 1);
   EXPECT_LT(swing.wrist_error_px, 5.0f);
   EXPECT_GT(swing.elbow_error_px, 2.0f);  // the premise: the elbow the arm-end rule works from is off
+}
+
+// The left arm, plain shirt and skin that LK cannot hold, swings from hanging (0.3 rad out) to `raised_rad`
+// from straight down, out sideways, in `swing_frames` frames, and holds for 4; the trunk and legs are
+// textured, so they track. Returns the errors at the end.
+SwingResult RaiseTheLeftArm(float raised_rad, int swing_frames) {
+  const Pose2D start = StandingPose();
+  const cv::Mat texture = Texture(7);
+  const auto& p0 = start.joint_in_image_px;
+  const int shoulder = body::kLeftShoulder, elbow = body::kLeftElbow, wrist = body::kLeftWrist;
+  const float out = p0[shoulder].x < 160 ? -1.0f : 1.0f;
+  const float upper = Distance(p0[elbow], p0[shoulder]), forearm = Distance(p0[wrist], p0[elbow]);
+  const auto pose_at = [&](float angle_rad) {
+    Pose2D pose = start;
+    auto& p = pose.joint_in_image_px;
+    const cv::Point2f dir(out * std::sin(angle_rad), std::cos(angle_rad));
+    p[elbow] = p[shoulder] + dir * upper;
+    p[wrist] = p[elbow] + dir * forearm;
+    return pose;
+  };
+  const auto render = [&](const Pose2D& pose) {
+    cv::Mat arm(kImageSize, CV_8U, cv::Scalar(0));  // the left arm stays plain
+    const auto& p = pose.joint_in_image_px;
+    cv::line(arm, p[shoulder], p[elbow], 255, 11), cv::line(arm, p[elbow], p[wrist], 255, 9);
+    return DrawTextured(pose, texture, arm);
+  };
+  JointTracker tracker(TrackerOptions{}, BonePx(start), kHeight * kPixelsPerMetre);
+  const Scene first = render(start);
+  cv::Mat gray;
+  cv::cvtColor(first.bgr, gray, cv::COLOR_BGR2GRAY);
+  tracker.Start(gray, start, first.mask, first.bgr);
+  EXPECT_TRUE(tracker.has_hand_colour());
+  Pose2D truth, tracked;
+  for (int frame = 1; frame <= swing_frames + 4; ++frame) {
+    const float t = std::min(1.0f, static_cast<float>(frame) / static_cast<float>(swing_frames));
+    truth = pose_at(0.3f + (raised_rad - 0.3f) * t);
+    const Scene scene = render(truth);
+    cv::cvtColor(scene.bgr, gray, cv::COLOR_BGR2GRAY);
+    tracked = tracker.Track(gray, scene.mask, scene.bgr);
+  }
+  // The premise: both arm joints end lost, so the bone rule decides which of them gives way.
+  EXPECT_TRUE(tracker.lost()[elbow]);
+  EXPECT_TRUE(tracker.lost()[wrist]);
+  return {Distance(tracked.joint_in_image_px[wrist], truth.joint_in_image_px[wrist]),
+          Distance(tracked.joint_in_image_px[elbow], truth.joint_in_image_px[elbow])};
+}
+
+// A lost wrist the hand colour places on the raised hand, farther from the lost elbow (left behind) than
+// the forearm's bound, pulls the elbow up after it; the bone rule used to move the wrist back toward the
+// elbow instead (15.1 px wrist and 16.9 px elbow error at the end, against 1.5 and 4.3 px).
+TEST(HandColour, AHandFoundByItsColourPullsItsLostElbowAfterIt) {
+  const SwingResult raised = RaiseTheLeftArm(2.0f, 3);  // 115 degrees from hanging, in 3 frames
+  EXPECT_LT(raised.wrist_error_px, 5.0f);
+  EXPECT_LT(raised.elbow_error_px, 7.0f);
+  std::printf("arm raised: wrist %.1f px, elbow %.1f px off\n", raised.wrist_error_px, raised.elbow_error_px);
 }
 
 }  // namespace

@@ -60,7 +60,7 @@ bool TrackerOptions::Check() const {
          extremity_slack >= 0 && extremity_slack < 1 && extremity_cone_cos < 1 && extremity_fan_deg >= 0 &&
          extremity_min_limb >= 0 &&
          arm_upper_arm_cone_deg >= 0 && arm_upper_arm_cone_deg < 180 && min_below_head >= 0 && min_below_head < 1 &&
-         hand_colour_options.Check();
+         other_hand_radius >= 0 && hand_colour_options.Check();
 }
 
 namespace {
@@ -312,8 +312,11 @@ void JointTracker::ApplyBoneLimits(Pose2D* pose) {
       const float length = Length(bone);
       if (limit <= 0 || length <= limit) continue;
       // Move the end that is less trustworthy: the parent only when it alone was lost this frame (a lost
-      // neck included: the head is the best-tracked joint, and must not be pulled down after it).
-      const bool move_parent = lost_[parent] && !lost_[child];
+      // neck included: the head is the best-tracked joint, and must not be pulled down after it), or when
+      // the child is a wrist the hand colour put on its own hand within the arm's reach of the shoulder (an
+      // arm swung up with both joints lost leaves the elbow behind; jump 2.05 -> 1.72 %).
+      const bool colour_wrist = own_hand_by_colour_[child] && WithinArmReach(*pose, child);
+      const bool move_parent = lost_[parent] && (!lost_[child] || colour_wrist);
       const int mover = move_parent ? parent : child;
       const cv::Point2f fixed = move_parent ? p[child] : p[parent];
       p[mover] = fixed + (p[mover] - fixed) * (limit / length);
@@ -509,12 +512,20 @@ void JointTracker::ApplyFeet(const cv::Mat& mask, const cv::Rect& extent, Pose2D
   lost_[ankle] = false;  // placed: the bone rule moves its (lost) knee to it, not it back to the knee
 }
 
+bool JointTracker::WithinArmReach(const Pose2D& pose, int wrist) const {
+  const int elbow = kParents[wrist], shoulder = kParents[elbow];
+  const float reach =
+      (image_bone_max_px_[elbow] + image_bone_max_px_[wrist]) * static_cast<float>(1 + options_.bone_slack);
+  return Length(pose.joint_in_image_px[wrist] - pose.joint_in_image_px[shoulder]) <= reach;
+}
+
 float JointTracker::ArmReachPx(int wrist) const {
   return image_bone_max_px_[wrist] + end_length_px_[wrist];
 }
 
 void JointTracker::ApplyHandColour(const cv::Mat& frame_bgr, const cv::Mat& mask, Pose2D* pose) {
   placed_by_colour_.fill(false);
+  own_hand_by_colour_.fill(false);
   if (!hand_colour_ || frame_bgr.empty() || mask.empty()) return;
   auto& p = pose->joint_in_image_px;
   const float hand = end_length_px_[body::kLeftWrist];
@@ -522,13 +533,23 @@ void JointTracker::ApplyHandColour(const cv::Mat& frame_bgr, const cv::Mat& mask
   // of the head -> neck line.
   const float head_radius = 1.25f * end_length_px_[body::kHead];
   for (int wrist : {body::kLeftWrist, body::kRightWrist}) {
+    if (!lost_[wrist]) continue;
     const int elbow = kParents[wrist];
-    const float reach = static_cast<float>(options_.arm_max_reach) * ArmReachPx(wrist);
-    cv::Point2f tip;
-    if (!lost_[wrist] || !FindHandTip(frame_bgr, mask, *hand_colour_, p[elbow], reach, p[body::kHead], p[body::kNeck],
-                                      head_radius, p[wrist], options_.hand_colour_options, &tip)) {
-      continue;
+    const int other = wrist == body::kLeftWrist ? body::kRightWrist : body::kLeftWrist;
+    HandSearch search{.elbow_px = p[elbow],
+                      .reach_px = static_cast<float>(options_.arm_max_reach) * ArmReachPx(wrist),
+                      .head_px = p[body::kHead],
+                      .neck_px = p[body::kNeck],
+                      .head_radius_px = head_radius,
+                      .predicted_px = p[wrist]};
+    if (!lost_[other] || placed_by_colour_[other]) {  // where the other wrist is known
+      search.other_wrist_px = p[other];
+      search.other_hand_radius_px = static_cast<float>(options_.other_hand_radius) * hand;
     }
+    const std::optional<HandTip> found =
+        FindHandTip(frame_bgr, mask, *hand_colour_, search, options_.hand_colour_options);
+    if (!found) continue;
+    const cv::Point2f tip = found->tip_px;
     // The wrist is a hand's length back from the tip toward the elbow (half the way, for a forearm that
     // points at the camera and shows as little more than the hand).
     const cv::Point2f to_tip = tip - p[elbow];
@@ -536,6 +557,7 @@ void JointTracker::ApplyHandColour(const cv::Mat& frame_bgr, const cv::Mat& mask
     p[wrist] = d < 1 ? tip : tip - to_tip * (std::min(hand, 0.5f * d) / d);
     pose->confidence[wrist] *= options_.corrected_confidence_factor;
     placed_by_colour_[wrist] = true;
+    own_hand_by_colour_[wrist] = !found->shared_with_other_hand;
   }
 }
 

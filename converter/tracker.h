@@ -102,9 +102,12 @@ struct TrackerOptions {
   double feet_min_area = 0.5;  // the smaller blob has at least this x the larger one's area
   // A lost wrist is re-seeded a hand length back from the tip of the hand-coloured blob within the arm's
   // reach (hand_colour.h), when the first frame's hands differ from the clothes; the arm-end and extremity
-  // rules then leave it alone that frame. It still counts as lost (lost()), so the bone rule moves it, not
-  // a lost elbow.
+  // rules then leave it alone that frame. It still counts as lost (lost()), but when it is within the arm's
+  // reach of its shoulder the bone rule moves a lost elbow to it rather than it back to the elbow. A blob
+  // within other_hand_radius x hand length of the other wrist (tracked or placed this frame) is that hand,
+  // and is not taken.
   bool hand_colour = true;
+  double other_hand_radius = 0.5;
   HandColourOptions hand_colour_options;
   bool Check() const;
 };
@@ -145,6 +148,8 @@ class JointTracker {
   void ApplyFeet(const cv::Mat& mask, const cv::Rect& extent, Pose2D* pose);
   void FollowGrowth(const Pose2D& pose, const cv::Rect& silhouette);
   void ApplyHandColour(const cv::Mat& frame_bgr, const cv::Mat& mask, Pose2D* pose);
+  // The wrist no farther from its shoulder than the upper-arm and forearm bounds (with bone_slack) allow.
+  bool WithinArmReach(const Pose2D& pose, int wrist) const;
   float ArmReachPx(int wrist) const;  // elbow -> fingertip at most in the image: forearm bound + hand
   void StoreTemplates(const cv::Mat& image, const Pose2D& pose, bool all);
 
@@ -173,6 +178,7 @@ class JointTracker {
   bool head_anchors_ = false;  // KeepShouldersBelowTheHead applies (set by Start)
   std::optional<HandColourModel> hand_colour_;  // learnt by Start
   std::array<bool, body::kJointCount> placed_by_colour_{};  // this Track's wrists re-seeded by hand colour
+  std::array<bool, body::kJointCount> own_hand_by_colour_{};  // of those, on a blob not the other hand's
 };
 
 // Abdomen and chest image positions derived from the tracked ones (same rule as the first frame): both on
