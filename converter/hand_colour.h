@@ -56,7 +56,8 @@ struct HandSearch {
   float head_radius_px = 0;
   cv::Point2f predicted_px{NAN, NAN};  // of several blobs, the one whose tip is nearest this (NaN: the first)
   // The other wrist, where it is known: a blob that comes within other_hand_radius_px of it is the other
-  // hand's, and is taken only when there is no other (HandTip::shared_with_other_hand). NaN: none.
+  // hand's, and is taken only when there is no other (HandTip::shared_with_other_hand). NaN or a radius
+  // <= 0: none.
   cv::Point2f other_wrist_px{NAN, NAN};
   float other_hand_radius_px = 0;
 };

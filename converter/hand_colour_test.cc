@@ -27,6 +27,18 @@ struct SwingResult {
   float wrist_error_px, elbow_error_px;  // at the end of the swing
 };
 
+// Straightens the arm of `wrist` at `angle_rad` from hanging straight down, outward (away from the image
+// centre), keeping its bone lengths.
+void PlaceArm(Pose2D* pose, int wrist, float angle_rad) {
+  auto& p = pose->joint_in_image_px;
+  const int elbow = body::kParents[wrist], shoulder = body::kParents[elbow];
+  const float out = p[shoulder].x < 160 ? -1.0f : 1.0f;
+  const float upper = Distance(p[elbow], p[shoulder]), forearm = Distance(p[wrist], p[elbow]);
+  const cv::Point2f direction(out * std::sin(angle_rad), std::cos(angle_rad));
+  p[elbow] = p[shoulder] + direction * upper;
+  p[wrist] = p[elbow] + direction * forearm;
+}
+
 // The rest body in the image, its feet near the bottom, with the arms hanging a little out from the body
 // (the standard rest pose is a T-pose).
 Pose2D StandingPose() {
@@ -37,15 +49,7 @@ Pose2D StandingPose() {
                                             static_cast<float>(210 - kPixelsPerMetre * rest[j].y));
     pose.confidence[j] = 1;
   }
-  auto& p = pose.joint_in_image_px;
-  for (int wrist : {body::kLeftWrist, body::kRightWrist}) {
-    const int elbow = body::kParents[wrist], shoulder = body::kParents[elbow];
-    const float out = p[shoulder].x < 160 ? -1.0f : 1.0f;
-    const float upper = Distance(p[elbow], p[shoulder]), forearm = Distance(p[wrist], p[elbow]);
-    const cv::Point2f down(out * std::sin(0.3f), std::cos(0.3f));  // 17 degrees out from vertical
-    p[elbow] = p[shoulder] + down * upper;
-    p[wrist] = p[elbow] + down * forearm;
-  }
+  for (int wrist : {body::kLeftWrist, body::kRightWrist}) PlaceArm(&pose, wrist, 0.3f);  // 17 degrees out
   return pose;
 }
 
@@ -333,40 +337,36 @@ TEST(HandColour, AWristPlacedByTheColourIsNotMovedByTheArmEndRule) {
 // The left arm, plain shirt and skin that LK cannot hold, swings from hanging (0.3 rad out) to `raised_rad`
 // from straight down, out sideways, in `swing_frames` frames, and holds for 4; the trunk and legs are
 // textured, so they track. Returns the errors at the end.
-SwingResult RaiseTheLeftArm(float raised_rad, int swing_frames) {
+SwingResult RaiseTheLeftArm(float raised_rad, int swing_frames, bool pull) {
   const Pose2D start = StandingPose();
   const cv::Mat texture = Texture(7);
-  const auto& p0 = start.joint_in_image_px;
   const int shoulder = body::kLeftShoulder, elbow = body::kLeftElbow, wrist = body::kLeftWrist;
-  const float out = p0[shoulder].x < 160 ? -1.0f : 1.0f;
-  const float upper = Distance(p0[elbow], p0[shoulder]), forearm = Distance(p0[wrist], p0[elbow]);
-  const auto pose_at = [&](float angle_rad) {
-    Pose2D pose = start;
-    auto& p = pose.joint_in_image_px;
-    const cv::Point2f dir(out * std::sin(angle_rad), std::cos(angle_rad));
-    p[elbow] = p[shoulder] + dir * upper;
-    p[wrist] = p[elbow] + dir * forearm;
-    return pose;
-  };
   const auto render = [&](const Pose2D& pose) {
     cv::Mat arm(kImageSize, CV_8U, cv::Scalar(0));  // the left arm stays plain
     const auto& p = pose.joint_in_image_px;
     cv::line(arm, p[shoulder], p[elbow], 255, 11), cv::line(arm, p[elbow], p[wrist], 255, 9);
     return DrawTextured(pose, texture, arm);
   };
-  JointTracker tracker(TrackerOptions{}, BonePx(start), kHeight * kPixelsPerMetre);
+  TrackerOptions options;
+  options.colour_wrist_pulls_elbow = pull;
+  const std::array<float, body::kJointCount> bone_px = BonePx(start);
+  JointTracker tracker(options, bone_px, kHeight * kPixelsPerMetre);
   const Scene first = render(start);
   cv::Mat gray;
   cv::cvtColor(first.bgr, gray, cv::COLOR_BGR2GRAY);
   tracker.Start(gray, start, first.mask, first.bgr);
   EXPECT_TRUE(tracker.has_hand_colour());
-  Pose2D truth, tracked;
+  Pose2D truth = start, tracked;
   for (int frame = 1; frame <= swing_frames + 4; ++frame) {
     const float t = std::min(1.0f, static_cast<float>(frame) / static_cast<float>(swing_frames));
-    truth = pose_at(0.3f + (raised_rad - 0.3f) * t);
+    PlaceArm(&truth, wrist, 0.3f + (raised_rad - 0.3f) * t);
     const Scene scene = render(truth);
     cv::cvtColor(scene.bgr, gray, cv::COLOR_BGR2GRAY);
     tracked = tracker.Track(gray, scene.mask, scene.bgr);
+    // Both arm bounds hold in the output whichever end moved (the figure does not grow: growth 1).
+    const auto& p = tracked.joint_in_image_px;
+    EXPECT_LE(Distance(p[elbow], p[shoulder]), 1.05f * bone_px[elbow] + 0.5f) << "frame " << frame;
+    EXPECT_LE(Distance(p[wrist], p[elbow]), 1.05f * bone_px[wrist] + 0.5f) << "frame " << frame;
   }
   // The premise: both arm joints end lost, so the bone rule decides which of them gives way.
   EXPECT_TRUE(tracker.lost()[elbow]);
@@ -376,13 +376,17 @@ SwingResult RaiseTheLeftArm(float raised_rad, int swing_frames) {
 }
 
 // A lost wrist the hand colour places on the raised hand, farther from the lost elbow (left behind) than
-// the forearm's bound, pulls the elbow up after it; the bone rule used to move the wrist back toward the
-// elbow instead (15.1 px wrist and 16.9 px elbow error at the end, against 1.5 and 4.3 px).
+// the forearm's bound, pulls the elbow up after it; without that, the bone rule moves the wrist back
+// toward the elbow.
 TEST(HandColour, AHandFoundByItsColourPullsItsLostElbowAfterIt) {
-  const SwingResult raised = RaiseTheLeftArm(2.0f, 3);  // 115 degrees from hanging, in 3 frames
-  EXPECT_LT(raised.wrist_error_px, 5.0f);
-  EXPECT_LT(raised.elbow_error_px, 7.0f);
-  std::printf("arm raised: wrist %.1f px, elbow %.1f px off\n", raised.wrist_error_px, raised.elbow_error_px);
+  const SwingResult pulled = RaiseTheLeftArm(2.0f, 3, true);  // 115 degrees from hanging, in 3 frames
+  const SwingResult held = RaiseTheLeftArm(2.0f, 3, false);
+  EXPECT_LT(pulled.wrist_error_px, 5.0f);
+  EXPECT_LT(pulled.elbow_error_px, 7.0f);
+  EXPECT_GT(held.wrist_error_px, 2 * pulled.wrist_error_px + 5);
+  EXPECT_GT(held.elbow_error_px, 2 * pulled.elbow_error_px + 3);
+  std::printf("arm raised: wrist %.1f px, elbow %.1f px off (%.1f and %.1f px without the pull)\n",
+              pulled.wrist_error_px, pulled.elbow_error_px, held.wrist_error_px, held.elbow_error_px);
 }
 
 }  // namespace

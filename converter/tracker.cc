@@ -30,6 +30,33 @@ constexpr int kLimitedBones[] = {body::kHead,      body::kLeftElbow,  body::kLef
                                  body::kRightWrist, body::kLeftKnee,  body::kLeftAnkle, body::kRightKnee,
                                  body::kRightAnkle};
 
+bool IsLimitedBone(int joint) {
+  return std::find(std::begin(kLimitedBones), std::end(kLimitedBones), joint) != std::end(kLimitedBones);
+}
+
+// The point nearest q that is within ra of a and within rb of b: q itself, its projection onto one disc
+// when that lies in the other, or else the nearer of the two points where the circles cross. Used to move
+// a middle joint (elbow, knee) so that both of its bones keep their bounds at once.
+cv::Point2f NearestInBothDiscs(cv::Point2f q, cv::Point2f a, float ra, cv::Point2f b, float rb) {
+  const auto within = [](cv::Point2f x, cv::Point2f centre, float r) {
+    return Length(x - centre) <= r * 1.0001f + 1e-3f;
+  };
+  const auto project = [](cv::Point2f x, cv::Point2f centre, float r) {
+    const float d = Length(x - centre);
+    return d <= r || d < 1e-6f ? x : centre + (x - centre) * (r / d);
+  };
+  if (within(q, a, ra) && within(q, b, rb)) return q;
+  const cv::Point2f on_a = project(q, a, ra), on_b = project(q, b, rb);
+  if (within(on_a, b, rb)) return on_a;
+  if (within(on_b, a, ra)) return on_b;
+  const float d = Length(b - a);
+  if (d < 1e-6f || d >= ra + rb) return d < 1e-6f ? on_a : a + (b - a) * (ra / d);  // no crossing: best effort
+  const cv::Point2f u = (b - a) * (1 / d), n(-u.y, u.x);
+  const float x = (d * d + ra * ra - rb * rb) / (2 * d), h = std::sqrt(std::max(0.0f, ra * ra - x * x));
+  const cv::Point2f c1 = a + u * x + n * h, c2 = a + u * x - n * h;
+  return Length(c1 - q) <= Length(c2 - q) ? c1 : c2;
+}
+
 // Zero-mean normalised cross-correlation of two equal-size CV_8U patches; `texture` gets the smaller std.
 double Ncc(const cv::Mat& a, const cv::Mat& b, double* texture) {
   cv::Scalar mean_a, std_a, mean_b, std_b;
@@ -311,16 +338,24 @@ void JointTracker::ApplyBoneLimits(Pose2D* pose) {
       const cv::Point2f bone = p[child] - p[parent];
       const float length = Length(bone);
       if (limit <= 0 || length <= limit) continue;
-      // Move the end that is less trustworthy: the parent only when it alone was lost this frame (a lost
-      // neck included: the head is the best-tracked joint, and must not be pulled down after it), or when
-      // the child is a wrist the hand colour put on its own hand within the arm's reach of the shoulder (an
-      // arm swung up with both joints lost leaves the elbow behind; jump 2.05 -> 1.72 %).
-      const bool colour_wrist = own_hand_by_colour_[child] && WithinArmReach(*pose, child);
+      // Move the end that is less trustworthy: the child, except that a lost parent moves when the child
+      // was tracked (a lost neck included: the head is the best-tracked joint, and must not be pulled down
+      // after it) or is a wrist the hand colour put on its own hand within the arm's reach of the shoulder
+      // (an arm swung up with both joints lost leaves the elbow behind; jump 2.05 -> 1.72 %).
+      const bool colour_wrist =
+          options_.colour_wrist_pulls_elbow && own_hand_by_colour_[child] && WithinArmReach(*pose, child);
       const bool move_parent = lost_[parent] && (!lost_[child] || colour_wrist);
-      const int mover = move_parent ? parent : child;
-      const cv::Point2f fixed = move_parent ? p[child] : p[parent];
-      p[mover] = fixed + (p[mover] - fixed) * (limit / length);
-      pose->confidence[mover] *= options_.corrected_confidence_factor;
+      const float parent_limit =
+          IsLimitedBone(parent) ? image_bone_max_px_[parent] * static_cast<float>(1 + options_.bone_slack) : 0;
+      if (move_parent && parent_limit > 0) {
+        // An elbow or knee: onto both its bounds at once, or the next bone's clamp would undo this one.
+        p[parent] = NearestInBothDiscs(p[parent], p[kParents[parent]], parent_limit, p[child], limit);
+      } else {
+        const int mover = move_parent ? parent : child;
+        const cv::Point2f fixed = move_parent ? p[child] : p[parent];
+        p[mover] = fixed + (p[mover] - fixed) * (limit / length);
+      }
+      pose->confidence[move_parent ? parent : child] *= options_.corrected_confidence_factor;
     }
   }
 }
@@ -542,7 +577,9 @@ void JointTracker::ApplyHandColour(const cv::Mat& frame_bgr, const cv::Mat& mask
                       .neck_px = p[body::kNeck],
                       .head_radius_px = head_radius,
                       .predicted_px = p[wrist]};
-    if (!lost_[other] || placed_by_colour_[other]) {  // where the other wrist is known
+    // Where the other wrist is known: tracked (it may have slid; the arm-end rule runs later), or placed
+    // on its own hand just before. A lost one that is not placed yet excludes nothing.
+    if (!lost_[other] || own_hand_by_colour_[other]) {
       search.other_wrist_px = p[other];
       search.other_hand_radius_px = static_cast<float>(options_.other_hand_radius) * hand;
     }
@@ -558,6 +595,11 @@ void JointTracker::ApplyHandColour(const cv::Mat& frame_bgr, const cv::Mat& mask
     pose->confidence[wrist] *= options_.corrected_confidence_factor;
     placed_by_colour_[wrist] = true;
     own_hand_by_colour_[wrist] = !found->shared_with_other_hand;
+  }
+  // Both placed, the second on the first's blob (the first one searched could not know): neither is its own.
+  const bool both = placed_by_colour_[body::kLeftWrist] && placed_by_colour_[body::kRightWrist];
+  if (both && !(own_hand_by_colour_[body::kLeftWrist] && own_hand_by_colour_[body::kRightWrist])) {
+    own_hand_by_colour_[body::kLeftWrist] = own_hand_by_colour_[body::kRightWrist] = false;
   }
 }
 
@@ -737,7 +779,7 @@ Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask, const cv::M
     }
   };
   pull_inside();
-  ApplyHandColour(frame_bgr, mask, &pose);  // first: it sets placed_by_colour_, which the next two read
+  ApplyHandColour(frame_bgr, mask, &pose);  // first: the arm-end, extremity and bone rules read its flags
   ApplyArmEnds(mask, &pose);
   ApplyFeet(mask, silhouette, &pose);
   ApplyExtremities(mask, &pose);

@@ -102,12 +102,15 @@ struct TrackerOptions {
   double feet_min_area = 0.5;  // the smaller blob has at least this x the larger one's area
   // A lost wrist is re-seeded a hand length back from the tip of the hand-coloured blob within the arm's
   // reach (hand_colour.h), when the first frame's hands differ from the clothes; the arm-end and extremity
-  // rules then leave it alone that frame. It still counts as lost (lost()), but when it is within the arm's
-  // reach of its shoulder the bone rule moves a lost elbow to it rather than it back to the elbow. A blob
-  // within other_hand_radius x hand length of the other wrist (tracked or placed this frame) is that hand,
-  // and is not taken.
+  // rules then leave it alone that frame. It still counts as lost (lost()), but when the colour put it on
+  // its own hand (not a blob shared with the other) within the arm's reach of its shoulder (so that both
+  // arm bounds can hold), the bone rule moves a lost elbow to it rather than it back to the elbow
+  // (colour_wrist_pulls_elbow). A blob within other_hand_radius x hand length of the other wrist (tracked,
+  // or placed on its own hand this frame) is the other hand's: taken only when there is no other blob,
+  // and then shared.
   bool hand_colour = true;
-  double other_hand_radius = 0.5;
+  bool colour_wrist_pulls_elbow = true;
+  double other_hand_radius = 0.5;  // x hand length; 0: no blob is the other hand's
   HandColourOptions hand_colour_options;
   bool Check() const;
 };
