@@ -87,7 +87,8 @@ bool TrackerOptions::Check() const {
          extremity_slack >= 0 && extremity_slack < 1 && extremity_cone_cos < 1 && extremity_fan_deg >= 0 &&
          extremity_min_limb >= 0 &&
          arm_upper_arm_cone_deg >= 0 && arm_upper_arm_cone_deg < 180 && min_below_head >= 0 && min_below_head < 1 &&
-         other_hand_radius >= 0 && hand_colour_options.Check();
+         other_hand_radius >= 0 && knee_min_rise >= 0 && knee_min_rise < 1 &&
+         hand_colour_options.Check();
 }
 
 namespace {
@@ -620,6 +621,22 @@ void JointTracker::KeepShouldersBelowTheHead(Pose2D* pose) {
   }
 }
 
+// A lost knee moves with its lost hip (limb_follows_parent), so when the hips drop into a crouch it can sink
+// below its tracked ankle (jump's landing: 90 px off). In an upright body the knee is above the ankle, so a
+// lost one is raised to knee_min_rise x the shank's bound above it; tracked knees are left alone (a kick
+// or a kneel may put a knee that low).
+void JointTracker::KeepKneesAboveAnkles(Pose2D* pose) {
+  if (options_.knee_min_rise <= 0) return;
+  auto& p = pose->joint_in_image_px;
+  for (int ankle : {body::kLeftAnkle, body::kRightAnkle}) {
+    const int knee = kParents[ankle];
+    const float lowest_y = p[ankle].y - static_cast<float>(options_.knee_min_rise) * image_bone_max_px_[ankle];
+    if (!lost_[knee] || lost_[ankle] || image_bone_max_px_[ankle] <= 0 || p[knee].y <= lowest_y) continue;
+    p[knee].y = lowest_y;
+    pose->confidence[knee] *= options_.corrected_confidence_factor;
+  }
+}
+
 // A lost torso joint moves with the torso joints that were tracked, not by its own constant velocity: on
 // plain clothing the neck and hips are often lost for long stretches while the shoulders hold, and a
 // velocity guess drifts off (dribble's neck: 40 px over 100 frames).
@@ -783,6 +800,7 @@ Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask, const cv::M
   ApplyArmEnds(mask, &pose);
   ApplyFeet(mask, silhouette, &pose);
   ApplyExtremities(mask, &pose);
+  KeepKneesAboveAnkles(&pose);
   ApplyBoneLimits(&pose);
   pull_inside();
   DeriveTorsoJoints(&pose);

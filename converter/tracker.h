@@ -100,6 +100,10 @@ struct TrackerOptions {
   double feet_band = 0.6;
   double feet_ground = 0.12;
   double feet_min_area = 0.5;  // the smaller blob has at least this x the larger one's area
+  // A lost knee with a tracked ankle sits at least this x the shank's image bound higher in the image than
+  // the ankle; 0: off. 0.4 of 0.25-0.8 measured: 0.6 gains more on jump, 0.7 and up cost dribble and Xia
+  // old_13.
+  double knee_min_rise = 0.4;
   // A lost wrist is re-seeded a hand length back from the tip of the hand-coloured blob within the arm's
   // reach (hand_colour.h), when the first frame's hands differ from the clothes; the arm-end and extremity
   // rules then leave it alone that frame. It still counts as lost (lost()), but when the colour put it on
@@ -143,6 +147,7 @@ class JointTracker {
   std::vector<cv::Mat> Pyramid(const cv::Mat& image) const;
   bool Reacquire(int joint, const cv::Mat& image, cv::Point2f centre, cv::Point2f* found) const;
   void KeepShouldersBelowTheHead(Pose2D* pose);
+  void KeepKneesAboveAnkles(Pose2D* pose);
   void FollowTorsoPlates(Pose2D* pose);
   void FollowParents(const std::array<cv::Point2f, body::kJointCount>& velocity_before, Pose2D* pose);
   void ApplyBoneLimits(Pose2D* pose);

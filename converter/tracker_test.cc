@@ -461,6 +461,69 @@ TEST(Tracker, AnAnkleOnTheOtherLegGoesToTheEmptyFoot) {
   EXPECT_GT(Distance(track(without), truth.joint_in_image_px[body::kLeftAnkle]), 20.0f);  // still on the right leg
 }
 
+// A crouch: the hips dropped 0.7 of a thigh, the thighs pointing at the camera (knees 0.3 of a thigh below
+// the hips), the shanks upright. The tracker starts with the left knee sunk to its ankle's level, on the
+// toe, as a lost knee that followed the dropping hips (jump's landing), and unrelated texture covers that
+// spot, so it is lost: with the rule it is raised above the ankle, without it it stays on the foot.
+TEST(Tracker, ALostKneeIsNotLeftBelowItsAnkle) {
+  const MovingTexture texture;
+  const std::array<float, body::kJointCount> bone_px = BoneLengthsPx();
+  const auto crouch = [&](cv::Point2f shift) {
+    Pose2D pose = RestImagePose(shift);
+    auto& p = pose.joint_in_image_px;
+    for (int ankle : {body::kLeftAnkle, body::kRightAnkle}) {
+      const int knee = body::kParents[ankle], hip = body::kParents[knee];
+      p[hip].y += 0.7f * bone_px[knee];
+      p[knee] = p[hip] + cv::Point2f(0, 0.3f * bone_px[knee]);
+    }
+    return pose;
+  };
+  const Pose2D first = crouch({0, 0}), truth = crouch(kStep);
+  const int knee = body::kLeftKnee, ankle = body::kLeftAnkle;
+  // The toe, 24 px in front of the ankle and level with it: the sunk knee starts there, clear of the
+  // ankle's own LK window, so that the cover below hides the knee alone.
+  const cv::Point2f toe_offset(-24, 0);
+  const auto mask_of = [&](const Pose2D& pose) {
+    cv::Mat mask = FigureMask(pose);
+    cv::line(mask, pose.joint_in_image_px[ankle], pose.joint_in_image_px[ankle] + toe_offset, 255, 12);
+    return mask;
+  };
+  Pose2D start = first;
+  start.joint_in_image_px[knee] = first.joint_in_image_px[ankle] + toe_offset;
+  // The hip sank with it (half a thigh), so the bone bound from the hip does not lift the knee by itself.
+  start.joint_in_image_px[body::kLeftHip].y += 0.5f * bone_px[knee];
+  // Unrelated texture over the toe in the next frame (no wider than the gap to the ankle's LK window).
+  const cv::Mat image0 = texture.Frame({0, 0});
+  cv::Mat next = texture.Frame(kStep), cover(27, 27, CV_8U);
+  cv::RNG(9).fill(cover, cv::RNG::UNIFORM, 0, 256);
+  const cv::Point c(start.joint_in_image_px[knee] + kStep);
+  cover.copyTo(next(cv::Rect(c.x - 13, c.y - 13, 27, 27)));
+  const auto track = [&](const TrackerOptions& options) {
+    JointTracker tracker(options, bone_px);
+    tracker.Start(image0, start, mask_of(first));
+    const Pose2D out = tracker.Track(next, mask_of(truth));
+    EXPECT_TRUE(tracker.lost()[knee]);  // the premise
+    EXPECT_FALSE(tracker.lost()[ankle]);
+    EXPECT_LE(Distance(start.joint_in_image_px[body::kLeftHip], start.joint_in_image_px[knee]), bone_px[knee]);
+    return out.joint_in_image_px[knee];
+  };
+  TrackerOptions with;
+  // The covered knee must end lost: not re-found by appearance (the blurred texture has look-alikes up the
+  // shin), nor kept as a doubtful round trip.
+  with.reacquire_ncc = 1;
+  with.max_forward_backward_doubtful_px = 0;
+  with.pyramid_levels = 0;  // a coarse level would see past the cover
+  TrackerOptions without = with;
+  without.knee_min_rise = 0;
+  const cv::Point2f raised = track(with), sunk = track(without);
+  const cv::Point2f ankle_px = truth.joint_in_image_px[ankle], knee_px = truth.joint_in_image_px[knee];
+  EXPECT_LE(raised.y, ankle_px.y - 0.4f * bone_px[ankle] + 0.5f);
+  EXPECT_GT(sunk.y, ankle_px.y - 0.1f * bone_px[ankle]);  // without the rule: still at the ankle's level
+  EXPECT_LT(Distance(raised, knee_px), Distance(sunk, knee_px) - 8);  // its x stays on the toe
+  std::printf("lost knee %.1f px off with the rule, %.1f px without\n", Distance(raised, knee_px),
+              Distance(sunk, knee_px));
+}
+
 TEST(Tracker, DeriveTorsoJointsUsesTheAnthropometricProportions) {
   Pose2D pose = RestImagePose({0, 0});
   const Pose2D truth = pose;
