@@ -365,8 +365,9 @@ SwingResult RaiseTheLeftArm(float raised_rad, int swing_frames, bool pull) {
     tracked = tracker.Track(gray, scene.mask, scene.bgr);
     // Both arm bounds hold in the output whichever end moved (the figure does not grow: growth 1).
     const auto& p = tracked.joint_in_image_px;
-    EXPECT_LE(Distance(p[elbow], p[shoulder]), 1.05f * bone_px[elbow] + 0.5f) << "frame " << frame;
-    EXPECT_LE(Distance(p[wrist], p[elbow]), 1.05f * bone_px[wrist] + 0.5f) << "frame " << frame;
+    const float slack = 1 + static_cast<float>(options.bone_slack);
+    EXPECT_LE(Distance(p[elbow], p[shoulder]), slack * bone_px[elbow] + 0.5f) << "frame " << frame;
+    EXPECT_LE(Distance(p[wrist], p[elbow]), slack * bone_px[wrist] + 0.5f) << "frame " << frame;
   }
   // The premise: both arm joints end lost, so the bone rule decides which of them gives way.
   EXPECT_TRUE(tracker.lost()[elbow]);

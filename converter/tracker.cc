@@ -36,7 +36,9 @@ bool IsLimitedBone(int joint) {
 
 // The point nearest q that is within ra of a and within rb of b: q itself, its projection onto one disc
 // when that lies in the other, or else the nearer of the two points where the circles cross. Used to move
-// a middle joint (elbow, knee) so that both of its bones keep their bounds at once.
+// a middle joint (elbow, knee) so that both of its bones keep their bounds at once. Where the discs do not
+// meet, b (a child too far for both bones, likely slid) gives way and a's bound is kept: keeping b's
+// instead, as a single clamp would, measured CMU 05_12 3.80 -> 4.23 %.
 cv::Point2f NearestInBothDiscs(cv::Point2f q, cv::Point2f a, float ra, cv::Point2f b, float rb) {
   const auto within = [](cv::Point2f x, cv::Point2f centre, float r) {
     return Length(x - centre) <= r * 1.0001f + 1e-3f;
@@ -49,8 +51,9 @@ cv::Point2f NearestInBothDiscs(cv::Point2f q, cv::Point2f a, float ra, cv::Point
   const cv::Point2f on_a = project(q, a, ra), on_b = project(q, b, rb);
   if (within(on_a, b, rb)) return on_a;
   if (within(on_b, a, ra)) return on_b;
+  // The discs do not meet (coincident centres return above): keep a's bound, on its circle toward b.
   const float d = Length(b - a);
-  if (d < 1e-6f || d >= ra + rb) return d < 1e-6f ? on_a : a + (b - a) * (ra / d);  // no crossing: best effort
+  if (d >= ra + rb) return a + (b - a) * (ra / d);
   const cv::Point2f u = (b - a) * (1 / d), n(-u.y, u.x);
   const float x = (d * d + ra * ra - rb * rb) / (2 * d), h = std::sqrt(std::max(0.0f, ra * ra - x * x));
   const cv::Point2f c1 = a + u * x + n * h, c2 = a + u * x - n * h;
@@ -623,16 +626,20 @@ void JointTracker::KeepShouldersBelowTheHead(Pose2D* pose) {
 
 // A lost knee moves with its lost hip (limb_follows_parent), so when the hips drop into a crouch it can sink
 // below its tracked ankle (jump's landing: 90 px off). In an upright body the knee is above the ankle, so a
-// lost one is raised to knee_min_rise x the shank's bound above it; tracked knees are left alone (a kick
-// or a kneel may put a knee that low).
+// lost one is raised to knee_min_rise x the shank's bound above it (before the bone and silhouette rules,
+// which may still move it); tracked knees are left alone (a kick or a kneel may put a knee that low).
 void JointTracker::KeepKneesAboveAnkles(Pose2D* pose) {
   if (options_.knee_min_rise <= 0) return;
   auto& p = pose->joint_in_image_px;
   for (int ankle : {body::kLeftAnkle, body::kRightAnkle}) {
-    const int knee = kParents[ankle];
-    const float lowest_y = p[ankle].y - static_cast<float>(options_.knee_min_rise) * image_bone_max_px_[ankle];
-    if (!lost_[knee] || lost_[ankle] || image_bone_max_px_[ankle] <= 0 || p[knee].y <= lowest_y) continue;
-    p[knee].y = lowest_y;
+    const int knee = kParents[ankle], hip = kParents[knee];
+    const float lowest_knee_y_px =
+        p[ankle].y - static_cast<float>(options_.knee_min_rise) * image_bone_max_px_[ankle];
+    const bool upright = p[ankle].y > p[hip].y;  // not in a handstand or lying down
+    if (!lost_[knee] || lost_[ankle] || !upright || image_bone_max_px_[ankle] <= 0 || p[knee].y <= lowest_knee_y_px) {
+      continue;
+    }
+    p[knee].y = lowest_knee_y_px;
     pose->confidence[knee] *= options_.corrected_confidence_factor;
   }
 }

@@ -100,9 +100,9 @@ struct TrackerOptions {
   double feet_band = 0.6;
   double feet_ground = 0.12;
   double feet_min_area = 0.5;  // the smaller blob has at least this x the larger one's area
-  // A lost knee with a tracked ankle sits at least this x the shank's image bound higher in the image than
-  // the ankle; 0: off. 0.4 of 0.25-0.8 measured: 0.6 gains more on jump, 0.7 and up cost dribble and Xia
-  // old_13.
+  // A lost knee over a tracked ankle (the ankle below the hip) is raised to this x the shank's image bound
+  // above the ankle, before the bone and silhouette rules; 0: off. Of 0.25-0.8, 0.4 measured best: 0.6
+  // gains more on jump but costs Xia old_13, and 0.7 and up cost dribble too.
   double knee_min_rise = 0.4;
   // A lost wrist is re-seeded a hand length back from the tip of the hand-coloured blob within the arm's
   // reach (hand_colour.h), when the first frame's hands differ from the clothes; the arm-end and extremity

@@ -480,19 +480,22 @@ TEST(Tracker, ALostKneeIsNotLeftBelowItsAnkle) {
   };
   const Pose2D first = crouch({0, 0}), truth = crouch(kStep);
   const int knee = body::kLeftKnee, ankle = body::kLeftAnkle;
-  // The toe, 24 px in front of the ankle and level with it: the sunk knee starts there, clear of the
-  // ankle's own LK window, so that the cover below hides the knee alone.
-  const cv::Point2f toe_offset(-24, 0);
+  // The toe, 30 px out from the ankle (away from the other leg) and level with it: the sunk knee starts
+  // there, clear of the ankle's LK window (31 px), so that the cover below hides the knee alone. A boot
+  // shaft above the toe keeps the raised knee inside the silhouette, so the silhouette rule leaves it.
+  const cv::Point2f toe_offset(30, 0), shaft(0, -0.6f * bone_px[ankle]);
   const auto mask_of = [&](const Pose2D& pose) {
     cv::Mat mask = FigureMask(pose);
-    cv::line(mask, pose.joint_in_image_px[ankle], pose.joint_in_image_px[ankle] + toe_offset, 255, 12);
+    const cv::Point2f toe = pose.joint_in_image_px[ankle] + toe_offset;
+    cv::line(mask, pose.joint_in_image_px[ankle], toe, 255, 12), cv::line(mask, toe, toe + shaft, 255, 12);
     return mask;
   };
   Pose2D start = first;
   start.joint_in_image_px[knee] = first.joint_in_image_px[ankle] + toe_offset;
-  // The hip sank with it (half a thigh), so the bone bound from the hip does not lift the knee by itself.
-  start.joint_in_image_px[body::kLeftHip].y += 0.5f * bone_px[knee];
-  // Unrelated texture over the toe in the next frame (no wider than the gap to the ankle's LK window).
+  // The hip sank with it (0.8 of a thigh), so the bone bound from the hip does not lift the knee by itself.
+  start.joint_in_image_px[body::kLeftHip].y += 0.8f * bone_px[knee];
+  ASSERT_LT(Distance(start.joint_in_image_px[body::kLeftHip], start.joint_in_image_px[knee]), 0.95f * bone_px[knee]);
+  // Unrelated texture over the toe in the next frame.
   const cv::Mat image0 = texture.Frame({0, 0});
   cv::Mat next = texture.Frame(kStep), cover(27, 27, CV_8U);
   cv::RNG(9).fill(cover, cv::RNG::UNIFORM, 0, 256);
@@ -504,7 +507,6 @@ TEST(Tracker, ALostKneeIsNotLeftBelowItsAnkle) {
     const Pose2D out = tracker.Track(next, mask_of(truth));
     EXPECT_TRUE(tracker.lost()[knee]);  // the premise
     EXPECT_FALSE(tracker.lost()[ankle]);
-    EXPECT_LE(Distance(start.joint_in_image_px[body::kLeftHip], start.joint_in_image_px[knee]), bone_px[knee]);
     return out.joint_in_image_px[knee];
   };
   TrackerOptions with;
@@ -519,7 +521,8 @@ TEST(Tracker, ALostKneeIsNotLeftBelowItsAnkle) {
   const cv::Point2f ankle_px = truth.joint_in_image_px[ankle], knee_px = truth.joint_in_image_px[knee];
   EXPECT_LE(raised.y, ankle_px.y - 0.4f * bone_px[ankle] + 0.5f);
   EXPECT_GT(sunk.y, ankle_px.y - 0.1f * bone_px[ankle]);  // without the rule: still at the ankle's level
-  EXPECT_LT(Distance(raised, knee_px), Distance(sunk, knee_px) - 8);  // its x stays on the toe
+  EXPECT_NEAR(raised.x, sunk.x, 0.5f);  // y alone is moved
+  EXPECT_LT(Distance(raised, knee_px), Distance(sunk, knee_px) - 8);
   std::printf("lost knee %.1f px off with the rule, %.1f px without\n", Distance(raised, knee_px),
               Distance(sunk, knee_px));
 }
