@@ -107,9 +107,10 @@ TEST(AccuracyRegression, PerspectiveYawedWalkWithRaisedArms) {
   synth.yaw_deg = 15;
   synth.arm_angle_deg = 45;
   synth.seed = 7;
-  // Measured: 2D mean 1.70 %, p95 3.95 %, PA-MPJPE 74.5 mm (first frame 3.26 %, MPJPE 106.1 mm); with
-  // the T-pose snap 3.06 %, 10.80 %, 114.9 mm.
-  ExpectWithin(synth, {.err2d_mean_pct = 2.0, .err2d_p95_pct = 4.9, .pa_mpjpe_mm = 86});
+  // Measured: 2D mean 1.68 %, p95 3.91 %, PA-MPJPE 73.0 mm (first frame 3.26 %, MPJPE 105.2 mm; ninth
+  // session, with the elbow pull and the two-bound placement; before, 1.70 %, 3.95 %, 74.5 mm); with the
+  // T-pose snap 3.06 %, 10.80 %, 114.9 mm.
+  ExpectWithin(synth, {.err2d_mean_pct = 2.0, .err2d_p95_pct = 4.7, .pa_mpjpe_mm = 86});
 }
 
 }  // namespace
