@@ -338,7 +338,7 @@ void JointTracker::ApplyBoneLimits(Pose2D* pose) {
   for (int pass = 0; pass < 2; ++pass) {
     for (int child : kLimitedBones) {
       const int parent = kParents[child];
-      const float limit = image_bone_max_px_[child] * static_cast<float>(1 + options_.bone_slack);
+      const float limit = BoneLimitPx(child);
       const cv::Point2f bone = p[child] - p[parent];
       const float length = Length(bone);
       if (limit <= 0 || length <= limit) continue;
@@ -349,8 +349,7 @@ void JointTracker::ApplyBoneLimits(Pose2D* pose) {
       const bool colour_wrist =
           options_.colour_wrist_pulls_elbow && own_hand_by_colour_[child] && WithinArmReach(*pose, child);
       const bool move_parent = lost_[parent] && (!lost_[child] || colour_wrist);
-      const float parent_limit =
-          IsLimitedBone(parent) ? image_bone_max_px_[parent] * static_cast<float>(1 + options_.bone_slack) : 0;
+      const float parent_limit = IsLimitedBone(parent) ? BoneLimitPx(parent) : 0;
       if (move_parent && parent_limit > 0) {
         // An elbow or knee: onto both its bounds at once, or the next bone's clamp would undo this one.
         p[parent] = NearestInBothDiscs(p[parent], p[kParents[parent]], parent_limit, p[child], limit);
@@ -553,9 +552,12 @@ void JointTracker::ApplyFeet(const cv::Mat& mask, const cv::Rect& extent, Pose2D
 
 bool JointTracker::WithinArmReach(const Pose2D& pose, int wrist) const {
   const int elbow = kParents[wrist], shoulder = kParents[elbow];
-  const float reach =
-      (image_bone_max_px_[elbow] + image_bone_max_px_[wrist]) * static_cast<float>(1 + options_.bone_slack);
+  const float reach = BoneLimitPx(elbow) + BoneLimitPx(wrist);
   return Length(pose.joint_in_image_px[wrist] - pose.joint_in_image_px[shoulder]) <= reach;
+}
+
+float JointTracker::BoneLimitPx(int child) const {
+  return image_bone_max_px_[child] * static_cast<float>(1 + options_.bone_slack);
 }
 
 float JointTracker::ArmReachPx(int wrist) const {

@@ -158,6 +158,7 @@ class JointTracker {
   void ApplyHandColour(const cv::Mat& frame_bgr, const cv::Mat& mask, Pose2D* pose);
   // The wrist no farther from its shoulder than the upper-arm and forearm bounds (with bone_slack) allow.
   bool WithinArmReach(const Pose2D& pose, int wrist) const;
+  float BoneLimitPx(int child) const;  // the bone rule's limit: image_bone_max_px x growth x (1 + bone_slack)
   float ArmReachPx(int wrist) const;  // elbow -> fingertip at most in the image: forearm bound + hand
   void StoreTemplates(const cv::Mat& image, const Pose2D& pose, bool all);
 
