@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
@@ -90,7 +91,8 @@ bool TrackerOptions::Check() const {
          extremity_slack >= 0 && extremity_slack < 1 && extremity_cone_cos < 1 && extremity_fan_deg >= 0 &&
          extremity_min_limb >= 0 &&
          arm_upper_arm_cone_deg >= 0 && arm_upper_arm_cone_deg < 180 && min_below_head >= 0 && min_below_head < 1 &&
-         other_hand_radius >= 0 && knee_min_rise >= 0 && knee_min_rise < 1 &&
+         (max_below_head == 0 || max_below_head > 1) &&
+         other_hand_radius >= 0 && knee_min_rise >= 0 && knee_min_rise < 1 && thigh_max_width >= 0 &&
          hand_colour_options.Check();
 }
 
@@ -613,9 +615,29 @@ void JointTracker::ApplyHandColour(const cv::Mat& frame_bgr, const cv::Mat& mask
 // the torso plates and the hips follow (jump: shoulders 25 px above the head). The head is the best-tracked
 // joint (hair and face have texture), and the neck and shoulders hang below it by nearly a constant amount:
 // a bowed head shortens it to about 2/3 (dribble, jump truth).
-void JointTracker::KeepShouldersBelowTheHead(Pose2D* pose) {
-  if (options_.min_below_head <= 0 || !head_anchors_ || lost_[body::kHead]) return;
+// The other way, LK on a shoulder follows an arm that swings down over it (jump's landing: the forearms fold
+// up in front of the shoulders, which were dragged 30-50 px down). No pose of an upright body puts the neck
+// or a shoulder much farther below the head than at the start: a head tilted away from a shoulder or a
+// sideways lean adds at most a third (jump's truth peaks at 1.29 x, CMU 06_01's at 1.38 x as it comes
+// toward the camera, which the growth covers). So one lower than max_below_head x its start height below
+// the head (x the growth) is raised to it, y only. After the parents are followed: a lost elbow that went
+// down with its shoulder is where the arm went, and raising it too would undo that.
+void JointTracker::CapShouldersBelowTheHead(Pose2D* pose) {
+  if (options_.max_below_head <= 0 || !head_anchors_ || lost_[body::kHead]) return;
   auto& p = pose->joint_in_image_px;
+  for (int j : {body::kNeck, body::kLeftShoulder, body::kRightShoulder}) {
+    const float start_below_px = start_from_head_px_[j].y;
+    const float lowest_y_px = p[body::kHead].y + static_cast<float>(options_.max_below_head) * growth_ * start_below_px;
+    if (start_below_px <= 0 || p[j].y <= lowest_y_px) continue;
+    p[j].y = lowest_y_px;
+    pose->confidence[j] *= options_.corrected_confidence_factor;
+  }
+}
+
+void JointTracker::KeepShouldersBelowTheHead(Pose2D* pose) {
+  if (!head_anchors_ || lost_[body::kHead]) return;
+  auto& p = pose->joint_in_image_px;
+  if (options_.min_below_head <= 0) return;
   for (int j : {body::kNeck, body::kLeftShoulder, body::kRightShoulder}) {
     const float start_below_px = start_from_head_px_[j].y;
     if (start_below_px <= 0 || p[j].y - p[body::kHead].y >= options_.min_below_head * growth_ * start_below_px) continue;
@@ -643,6 +665,70 @@ void JointTracker::KeepKneesAboveAnkles(Pose2D* pose) {
     }
     p[knee].y = lowest_knee_y_px;
     pose->confidence[knee] *= options_.corrected_confidence_factor;
+  }
+}
+
+namespace {
+
+// The x at `hip`'s height of the thigh's axis: the line through the middles of the silhouette's horizontal
+// runs at four heights between the knee and the hip (the crotch and the knee's bulge left out), fitted by
+// least squares. A run is used only if it is one thigh: no wider than max_width_px and not also holding
+// the other leg's hip -> knee line (the legs side by side). Needs two runs.
+std::optional<float> ThighAxisXAtHip(const cv::Mat& mask, cv::Point2f hip, cv::Point2f knee, cv::Point2f other_hip,
+                                     cv::Point2f other_knee, int max_width_px) {
+  double sy = 0, sx = 0, syy = 0, sxy = 0;
+  int n = 0;
+  for (float f : {0.2f, 0.35f, 0.5f, 0.65f}) {  // from the knee up
+    const int y = cvRound(knee.y + f * (hip.y - knee.y)), x0 = cvRound(knee.x + f * (hip.x - knee.x));
+    if (y < 0 || y >= mask.rows || x0 < 0 || x0 >= mask.cols || mask.at<uchar>(y, x0) == 0) continue;
+    int left = x0, right = x0;
+    while (left > 0 && mask.at<uchar>(y, left - 1) != 0 && x0 - left < max_width_px) --left;
+    while (right + 1 < mask.cols && mask.at<uchar>(y, right + 1) != 0 && right - x0 < max_width_px) ++right;
+    if (right - left + 1 > max_width_px) continue;
+    if (std::abs(other_knee.y - other_hip.y) > 1) {
+      const float u = (static_cast<float>(y) - other_hip.y) / (other_knee.y - other_hip.y);
+      const float other_x = other_hip.x + u * (other_knee.x - other_hip.x);
+      if (other_x >= static_cast<float>(left - 2) && other_x <= static_cast<float>(right + 2)) continue;
+    }
+    const double middle = 0.5 * (left + right);
+    sy += y, sx += middle, syy += static_cast<double>(y) * y, sxy += y * middle, ++n;
+  }
+  const double det = n * syy - sy * sy;
+  if (n < 2 || std::abs(det) < 1e-6) return std::nullopt;
+  const double slope = (n * sxy - sy * sx) / det, intercept = (sx - slope * sy) / n;
+  return static_cast<float>(intercept + slope * hip.y);
+}
+
+}  // namespace
+
+// Both hips are often lost on plain trousers (jump: 54 of 63 frames), and then follow the shoulders, which
+// say nothing of where the legs went: jump's hips close from 82 to 27 px apart while the shoulders keep
+// their width, and the lost hips stayed 20 px outside the thighs. The thighs' silhouette does show it. A
+// hip's offset from its thigh's axis is learnt while the hip is tracked (so a rig whose hip joint sits off
+// the axis keeps its own), and a lost hip is put back at that offset, x only. Only while both thighs are
+// read, below tracked knees: a walk's crossing legs hide one thigh behind the other, and a single reading
+// then takes the wrong leg (walk-perspective: 1.01 -> 1.21 % without this condition).
+void JointTracker::KeepLostHipsOnThighs(const cv::Mat& mask, Pose2D* pose) {
+  if (options_.thigh_max_width <= 0 || mask.empty() || figure_height_px_ <= 0) return;
+  auto& p = pose->joint_in_image_px;
+  const int max_width_px = static_cast<int>(options_.thigh_max_width * figure_height_px_);
+  constexpr int kKnees[2] = {body::kLeftKnee, body::kRightKnee};
+  std::array<std::optional<float>, 2> axis_x;
+  for (int side : {0, 1}) {
+    const int knee = kKnees[side], hip = kParents[knee], other_knee = kKnees[1 - side];
+    // A leg that does not hang below its hip (sitting, a kick) has no vertical thigh to read.
+    if (lost_[knee] || p[knee].y - p[hip].y < 0.5f * image_bone_max_px_[knee]) continue;
+    axis_x[side] = ThighAxisXAtHip(mask, p[hip], p[knee], p[kParents[other_knee]], p[other_knee], max_width_px);
+  }
+  if (!axis_x[0] || !axis_x[1]) return;
+  for (int side : {0, 1}) {
+    const int hip = kParents[kKnees[side]];
+    if (!lost_[hip]) {
+      hip_from_thigh_axis_px_[side] = p[hip].x - *axis_x[side];
+    } else if (hip_from_thigh_axis_px_[side]) {
+      p[hip].x = *axis_x[side] + *hip_from_thigh_axis_px_[side];
+      pose->confidence[hip] *= options_.corrected_confidence_factor;
+    }
   }
 }
 
@@ -795,6 +881,7 @@ Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask, const cv::M
   KeepShouldersBelowTheHead(&pose);
   if (options_.rigid_torso) FollowTorsoPlates(&pose);
   if (options_.limb_follows_parent) FollowParents(velocity_before, &pose);
+  CapShouldersBelowTheHead(&pose);
   // Silhouette first (the limb-end rays start inside it), then the limb ends, then the bone bounds, and the
   // silhouette again for a joint the bone rule pulled out of it (e.g. into the gap of a bent elbow).
   const auto pull_inside = [&] {
@@ -810,6 +897,7 @@ Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask, const cv::M
   ApplyFeet(mask, silhouette, &pose);
   ApplyExtremities(mask, &pose);
   KeepKneesAboveAnkles(&pose);
+  KeepLostHipsOnThighs(mask, &pose);
   ApplyBoneLimits(&pose);
   pull_inside();
   DeriveTorsoJoints(&pose);

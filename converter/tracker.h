@@ -32,6 +32,9 @@ struct TrackerOptions {
   // offset from the head, x the growth. A figure that shrinks with distance is not followed (the growth is
   // never below 1), so one at half its start size would trigger it.
   double min_below_head = 0.5;
+  // Nor far below it: one lower than this x its start height below the head (x the growth) has been
+  // dragged down by an arm swinging over it, and is raised to that height (y only). 0: off.
+  double max_below_head = 1.35;
   // A lost head (with a tracked neck), elbow, knee or ankle moves with its parent plus its decaying motion
   // relative to it.
   bool limb_follows_parent = true;
@@ -104,6 +107,12 @@ struct TrackerOptions {
   // above the ankle, before the bone and silhouette rules; 0: off. Of 0.25-0.8, 0.4 measured best: 0.6
   // gains more on jump but costs Xia old_13, and 0.7 and up cost dribble too.
   double knee_min_rise = 0.4;
+  // Lost hips move sideways with their thighs. A thigh's axis is the line through the middles of its
+  // silhouette's horizontal runs between the knee and the hip, using runs no wider than thigh_max_width x
+  // figure height that do not also hold the other leg (one thigh, not both or the pelvis). A hip's x offset
+  // from that axis is learnt while it is tracked; while it is lost, both knees are tracked and both thighs
+  // are read, it is put back at that offset (x only). 0: off.
+  double thigh_max_width = 0.16;
   // A lost wrist is re-seeded a hand length back from the tip of the hand-coloured blob within the arm's
   // reach (hand_colour.h), when the first frame's hands differ from the clothes; the arm-end and extremity
   // rules then leave it alone that frame. It still counts as lost (lost()), but when the colour put it on
@@ -147,7 +156,9 @@ class JointTracker {
   std::vector<cv::Mat> Pyramid(const cv::Mat& image) const;
   bool Reacquire(int joint, const cv::Mat& image, cv::Point2f centre, cv::Point2f* found) const;
   void KeepShouldersBelowTheHead(Pose2D* pose);
+  void CapShouldersBelowTheHead(Pose2D* pose);
   void KeepKneesAboveAnkles(Pose2D* pose);
+  void KeepLostHipsOnThighs(const cv::Mat& mask, Pose2D* pose);
   void FollowTorsoPlates(Pose2D* pose);
   void FollowParents(const std::array<cv::Point2f, body::kJointCount>& velocity_before, Pose2D* pose);
   void ApplyBoneLimits(Pose2D* pose);
@@ -187,7 +198,9 @@ class JointTracker {
   bool head_anchors_ = false;  // KeepShouldersBelowTheHead applies (set by Start)
   std::optional<HandColourModel> hand_colour_;  // learnt by Start
   std::array<bool, body::kJointCount> placed_by_colour_{};  // this Track's wrists re-seeded by hand colour
-  std::array<bool, body::kJointCount> own_hand_by_colour_{};  // of those, on a blob not the other hand's
+  std::array<bool, body::kJointCount> own_hand_by_colour_{};
+  // [left, right] hip x minus its thigh's axis x, learnt while the hip is tracked (KeepLostHipsOnThighs).
+  std::array<std::optional<float>, 2> hip_from_thigh_axis_px_;  // of those, on a blob not the other hand's
 };
 
 // Abdomen and chest image positions derived from the tracked ones (same rule as the first frame): both on

@@ -398,35 +398,74 @@ TEST(Tracker, WristOverItsElbowIsNotPushedAlongANoisyDirection) {
 // Arms raised overhead drag the texture around the shoulders up (the upper arm fills the shoulder's LK
 // window) while the head stays: the shoulders must not follow it up past the head. (The neck sits under
 // the head's own window here, which is left still, so only the shoulders are checked.)
+// The first frame with the band from just above the neck down past the shoulders moved `shift_px` (down
+// positive), except under the head's own LK window. Moved down, the band is taken from that much higher up,
+// so that the rows it leaves do not keep the old texture.
+cv::Mat ShoulderBandMoved(const cv::Mat& first, const Pose2D& start, int shift_px) {
+  const auto& p = start.joint_in_image_px;
+  const int top_px = cvRound(p[body::kNeck].y) - 4, rows_px = 40;
+  const int head_x_px = cvRound(p[body::kHead].x), clear_px = 8;  // the 15 px windows below
+  cv::Mat image = first.clone();
+  for (const cv::Range columns : {cv::Range(0, head_x_px - clear_px), cv::Range(head_x_px + clear_px, first.cols)}) {
+    const int from_px = shift_px > 0 ? top_px - shift_px : top_px, to_px = shift_px > 0 ? top_px : top_px + shift_px;
+    const int rows = top_px + rows_px - from_px;
+    first(cv::Range(from_px, from_px + rows), columns).copyTo(image(cv::Range(to_px, to_px + rows), columns));
+  }
+  return image;
+}
+
+// The rest figure tracked from the plain texture through the given frames; the LK window suits this little
+// figure, whose shoulders are 20 px from the head.
+Pose2D TrackShoulderBand(TrackerOptions options, const std::vector<cv::Mat>& frames) {
+  options.window_px = 15;
+  JointTracker tracker(options, BoneLengthsPx());
+  tracker.Start(MovingTexture().Frame({0, 0}), RestImagePose({0, 0}), cv::Mat());
+  Pose2D out;
+  for (const cv::Mat& frame : frames) out = tracker.Track(frame, cv::Mat());
+  return out;
+}
+
 TEST(Tracker, ShouldersDraggedUpByTheArmsStayBelowTheHead) {
-  const MovingTexture texture;
+  // The band around the shoulders moved up 15 px under a still head (the shoulders sit ~20 px below it).
   const Pose2D start = RestImagePose({0, 0});
   const auto& p = start.joint_in_image_px;
-  const cv::Mat first = texture.Frame({0, 0});
-  // The band from the neck down past the shoulders, moved up 15 px (the shoulders sit ~20 px below the
-  // head), except under the head's own LK window.
-  cv::Mat second = first.clone();
-  const int top_px = cvRound(p[body::kNeck].y) - 4, rows_px = 40, lift_px = 15;
-  const int head_x_px = cvRound(p[body::kHead].x), clear_px = 8;  // the 15 px windows below
-  for (const cv::Range columns : {cv::Range(0, head_x_px - clear_px), cv::Range(head_x_px + clear_px, first.cols)}) {
-    first(cv::Range(top_px, top_px + rows_px), columns)
-        .copyTo(second(cv::Range(top_px - lift_px, top_px - lift_px + rows_px), columns));
-  }
-  const auto track = [&](const TrackerOptions& options) {
-    JointTracker tracker(options, BoneLengthsPx());
-    tracker.Start(first, start, cv::Mat());
-    return tracker.Track(second, cv::Mat());
-  };
-  TrackerOptions anchored;
-  anchored.window_px = 15;  // this little figure's shoulders are 20 px from the head
-  TrackerOptions unanchored = anchored;
+  const std::vector<cv::Mat> frames = {ShoulderBandMoved(MovingTexture().Frame({0, 0}), start, -15)};
+  TrackerOptions unanchored;
   unanchored.min_below_head = 0;
-  const Pose2D kept = track(anchored), dragged = track(unanchored);
+  const Pose2D kept = TrackShoulderBand({}, frames), dragged = TrackShoulderBand(unanchored, frames);
   EXPECT_LT(Distance(kept.joint_in_image_px[body::kHead], p[body::kHead]), 1.0f);
   for (int j : {body::kLeftShoulder, body::kRightShoulder}) {
     EXPECT_LT(Distance(kept.joint_in_image_px[j], p[j]), 1.0f) << body::kFileNames[j];
     EXPECT_GT(p[j].y - dragged.joint_in_image_px[j].y, 10.0f) << body::kFileNames[j];  // what the rule buys
     EXPECT_LT(kept.confidence[j], 1.0f) << body::kFileNames[j];
+  }
+}
+
+TEST(Tracker, ShouldersDraggedDownByTheArmsStayNearTheHead) {
+  // The mirror case: the band moves down 10 px a frame for three frames (an arm swinging down over the
+  // shoulders), the head stays.
+  const Pose2D start = RestImagePose({0, 0});
+  const auto& p = start.joint_in_image_px;
+  constexpr int kStepPx = 10, kFrames = 3;
+  std::vector<cv::Mat> frames;
+  for (int k = 1; k <= kFrames; ++k) frames.push_back(ShoulderBandMoved(MovingTexture().Frame({0, 0}), start, k * kStepPx));
+  const TrackerOptions capped;
+  TrackerOptions uncapped;
+  uncapped.max_below_head = 0;
+  const Pose2D kept = TrackShoulderBand(capped, frames), dragged = TrackShoulderBand(uncapped, frames);
+  EXPECT_LT(Distance(kept.joint_in_image_px[body::kHead], p[body::kHead]), 1.0f);
+  for (int j : {body::kLeftShoulder, body::kRightShoulder}) {
+    const float start_below_px = p[j].y - p[body::kHead].y;
+    EXPECT_GT(dragged.joint_in_image_px[j].y - p[j].y, 0.8f * kFrames * kStepPx) << body::kFileNames[j];  // the premise
+    // Held at the cap, x as tracked.
+    EXPECT_NEAR(kept.joint_in_image_px[j].y - kept.joint_in_image_px[body::kHead].y,
+                capped.max_below_head * start_below_px, 0.5f) << body::kFileNames[j];
+    EXPECT_NEAR(kept.joint_in_image_px[j].x, p[j].x, 1.0f) << body::kFileNames[j];
+    EXPECT_LT(Distance(kept.joint_in_image_px[j], p[j]), Distance(dragged.joint_in_image_px[j], p[j]) - 15)
+        << body::kFileNames[j];
+    EXPECT_LT(kept.confidence[j], dragged.confidence[j]) << body::kFileNames[j];
+    std::printf("%s: %.1f px off with the cap, %.1f px without\n", std::string(body::kFileNames[j]).c_str(),
+                Distance(kept.joint_in_image_px[j], p[j]), Distance(dragged.joint_in_image_px[j], p[j]));
   }
 }
 
@@ -525,6 +564,120 @@ TEST(Tracker, ALostKneeIsNotLeftBelowItsAnkle) {
   EXPECT_LT(Distance(raised, knee_px), Distance(sunk, knee_px) - 8);
   std::printf("lost knee %.1f px off with the rule, %.1f px without\n", Distance(raised, knee_px),
               Distance(sunk, knee_px));
+}
+
+TEST(Tracker, LostHipsFollowTheirThighs) {
+  // The legs close as in jump's take-off: from frame 3 on, each hip moves 1 px a frame toward the other
+  // while the knees hold their stance, and plain cloth over the hips (flat grey) loses both. The lost hips
+  // then follow the shoulders, which keep their width; only the thighs' silhouette shows where they went.
+  const MovingTexture texture;
+  constexpr int kFrames = 14, kCloseFrom = 3;
+  const auto pose_at = [](int f) {
+    Pose2D pose = RestImagePose(kStep * static_cast<float>(f));
+    const float in_px = static_cast<float>(std::max(0, f - kCloseFrom + 1));
+    pose.joint_in_image_px[body::kLeftHip].x += pose.joint_in_image_px[body::kLeftHip].x <
+                                                        pose.joint_in_image_px[body::kRightHip].x ? in_px : -in_px;
+    pose.joint_in_image_px[body::kRightHip].x += pose.joint_in_image_px[body::kRightHip].x <
+                                                         pose.joint_in_image_px[body::kLeftHip].x ? in_px : -in_px;
+    return pose;
+  };
+  const auto track = [&](const TrackerOptions& options, std::vector<std::array<bool, body::kJointCount>>* lost) {
+    JointTracker tracker(options, BoneLengthsPx());
+    Pose2D out;
+    for (int f = 0; f < kFrames; ++f) {
+      const Pose2D truth = pose_at(f);
+      cv::Mat image = texture.Frame(kStep * static_cast<float>(f));
+      if (f >= kCloseFrom) {  // one patch over both hips, wider than the LK window about each (15 px) and the drift
+        const cv::Point a(truth.joint_in_image_px[body::kRightHip]), b(truth.joint_in_image_px[body::kLeftHip]);
+        image(cv::Rect(cv::Point(std::min(a.x, b.x) - 30, a.y - 22), cv::Point(std::max(a.x, b.x) + 31, a.y + 23)))
+            .setTo(128);
+      }
+      if (f == 0) {
+        tracker.Start(image, truth, FigureMask(truth));
+        out = truth;
+      } else {
+        out = tracker.Track(image, FigureMask(truth));
+      }
+      if (lost) lost->push_back(tracker.lost());
+    }
+    return out;
+  };
+  TrackerOptions without;
+  without.thigh_max_width = 0;
+  std::vector<std::array<bool, body::kJointCount>> lost;
+  const Pose2D with_rule = track({}, &lost), without_rule = track(without, nullptr);
+  const Pose2D truth = pose_at(kFrames - 1);
+  // The premise: the hips lost while covered, the knees tracked throughout.
+  for (int f = kCloseFrom + 1; f < kFrames; ++f) {
+    EXPECT_TRUE(lost[f][body::kLeftHip] && lost[f][body::kRightHip]) << "frame " << f;
+    EXPECT_FALSE(lost[f][body::kLeftKnee] || lost[f][body::kRightKnee]) << "frame " << f;
+  }
+  for (int hip : {body::kLeftHip, body::kRightHip}) {
+    const float with_px = Distance(with_rule.joint_in_image_px[hip], truth.joint_in_image_px[hip]);
+    const float without_px = Distance(without_rule.joint_in_image_px[hip], truth.joint_in_image_px[hip]);
+    EXPECT_LT(with_px, 2.0f) << body::kFileNames[hip];
+    // Without it they keep about the shoulders' width: 11 px out, or 7 where the silhouette rule pulls one
+    // into the torso's box.
+    EXPECT_GT(without_px, 5.0f) << body::kFileNames[hip];
+    std::printf("%s: %.1f px off with the thigh rule, %.1f px without\n", std::string(body::kFileNames[hip]).c_str(),
+                with_px, without_px);
+  }
+}
+
+TEST(Tracker, LostHipsAreNotMovedOntoLegsSideBySide) {
+  // Legs together (byebye): each thigh's run also holds the other, and is no wider than one thigh may be,
+  // so only the other-leg test tells. The lost hips are left where the torso put them, not drawn together
+  // onto the middle of both legs.
+  const MovingTexture texture;
+  constexpr int kFrames = 8, kCoverFrom = 2;
+  constexpr float kHalfGapPx = 5;  // each leg's line this far from the middle: 12 px lines make one run
+  const auto pose_at = [](int f) {
+    Pose2D pose = RestImagePose(kStep * static_cast<float>(f));
+    auto& p = pose.joint_in_image_px;
+    const float middle = 0.5f * (p[body::kLeftHip].x + p[body::kRightHip].x);
+    for (int j : {body::kLeftHip, body::kLeftKnee, body::kLeftAnkle, body::kRightHip, body::kRightKnee, body::kRightAnkle}) {
+      p[j].x = middle + (p[j].x > middle ? kHalfGapPx : -kHalfGapPx);
+    }
+    return pose;
+  };
+  const auto track = [&](const TrackerOptions& options) {
+    JointTracker tracker(options, BoneLengthsPx());
+    Pose2D out;
+    for (int f = 0; f < kFrames; ++f) {
+      const Pose2D truth = pose_at(f);
+      cv::Mat image = texture.Frame(kStep * static_cast<float>(f));
+      if (f >= kCoverFrom) {
+        const cv::Point c(truth.joint_in_image_px[body::kRightHip]);
+        image(cv::Rect(c - cv::Point(30, 22), c + cv::Point(31 + 2 * kHalfGapPx, 23))).setTo(128);
+      }
+      if (f == 0) {
+        tracker.Start(image, truth, FigureMask(truth));
+        out = truth;
+      } else {
+        out = tracker.Track(image, FigureMask(truth));
+      }
+      if (f > kCoverFrom) EXPECT_TRUE(tracker.lost()[body::kLeftHip] && tracker.lost()[body::kRightHip]) << f;
+    }
+    return out;
+  };
+  TrackerOptions without;
+  without.thigh_max_width = 0;
+  const Pose2D with_rule = track({}), without_rule = track(without);
+  for (int hip : {body::kLeftHip, body::kRightHip}) {
+    EXPECT_LT(Distance(with_rule.joint_in_image_px[hip], without_rule.joint_in_image_px[hip]), 0.01f)
+        << body::kFileNames[hip];
+  }
+  // The premise: mid-thigh, one run holds both legs and is narrower than the width bound.
+  const Pose2D last = pose_at(kFrames - 1);
+  const cv::Mat mask = FigureMask(last);
+  const auto& p = last.joint_in_image_px;
+  const int y = cvRound(0.5f * (p[body::kLeftHip].y + p[body::kLeftKnee].y)), x0 = cvRound(p[body::kLeftKnee].x);
+  int left = x0, right = x0;
+  while (mask.at<uchar>(y, left - 1)) --left;
+  while (mask.at<uchar>(y, right + 1)) ++right;
+  EXPECT_LT(right - left + 1, TrackerOptions{}.thigh_max_width * kHeight * kPixelsPerMetre * 0.9);
+  EXPECT_LE(left, cvRound(p[body::kRightKnee].x));
+  EXPECT_GE(right, cvRound(p[body::kRightKnee].x));
 }
 
 TEST(Tracker, DeriveTorsoJointsUsesTheAnthropometricProportions) {
