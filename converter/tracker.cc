@@ -93,6 +93,7 @@ bool TrackerOptions::Check() const {
          arm_upper_arm_cone_deg >= 0 && arm_upper_arm_cone_deg < 180 && min_below_head >= 0 && min_below_head < 1 &&
          (max_below_head == 0 || max_below_head > 1) &&
          other_hand_radius >= 0 && knee_min_rise >= 0 && knee_min_rise < 1 && thigh_max_width >= 0 &&
+         thigh_max_width < 1 &&
          hand_colour_options.Check();
 }
 
@@ -301,6 +302,7 @@ void JointTracker::Start(const cv::Mat& gray, const Pose2D& pose, const cv::Mat&
   head_anchors_ = pose.confidence[body::kHead] >= 0.5f && neck_below_px > 0 &&
                   (image_bone_max_px_[body::kHead] <= 0 || neck_below_px <= 2 * image_bone_max_px_[body::kHead]);
   velocity_px_.fill(cv::Point2f(0, 0));
+  hip_x_from_thigh_axis_px_.fill(std::nullopt);
   lost_.fill(false);
   frames_since_lost_.fill(0);
   StoreTemplates(previous_image_, pose, true);
@@ -627,17 +629,19 @@ void JointTracker::CapShouldersBelowTheHead(Pose2D* pose) {
   auto& p = pose->joint_in_image_px;
   for (int j : {body::kNeck, body::kLeftShoulder, body::kRightShoulder}) {
     const float start_below_px = start_from_head_px_[j].y;
-    const float lowest_y_px = p[body::kHead].y + static_cast<float>(options_.max_below_head) * growth_ * start_below_px;
-    if (start_below_px <= 0 || p[j].y <= lowest_y_px) continue;
-    p[j].y = lowest_y_px;
+    const float lowest_allowed_y_px =
+        p[body::kHead].y + static_cast<float>(options_.max_below_head) * growth_ * start_below_px;
+    if (start_below_px <= 0 || p[j].y <= lowest_allowed_y_px) continue;
+    p[j].y = lowest_allowed_y_px;
+    // The velocity is left as tracked: restarting it from the capped point measured worse (jump 1.38 ->
+    // 1.41 %), since the next frame's LK starts from the capped point anyway.
     pose->confidence[j] *= options_.corrected_confidence_factor;
   }
 }
 
 void JointTracker::KeepShouldersBelowTheHead(Pose2D* pose) {
-  if (!head_anchors_ || lost_[body::kHead]) return;
+  if (options_.min_below_head <= 0 || !head_anchors_ || lost_[body::kHead]) return;
   auto& p = pose->joint_in_image_px;
-  if (options_.min_below_head <= 0) return;
   for (int j : {body::kNeck, body::kLeftShoulder, body::kRightShoulder}) {
     const float start_below_px = start_from_head_px_[j].y;
     if (start_below_px <= 0 || p[j].y - p[body::kHead].y >= options_.min_below_head * growth_ * start_below_px) continue;
@@ -724,9 +728,9 @@ void JointTracker::KeepLostHipsOnThighs(const cv::Mat& mask, Pose2D* pose) {
   for (int side : {0, 1}) {
     const int hip = kParents[kKnees[side]];
     if (!lost_[hip]) {
-      hip_from_thigh_axis_px_[side] = p[hip].x - *axis_x[side];
-    } else if (hip_from_thigh_axis_px_[side]) {
-      p[hip].x = *axis_x[side] + *hip_from_thigh_axis_px_[side];
+      hip_x_from_thigh_axis_px_[side] = p[hip].x - *axis_x[side];
+    } else if (hip_x_from_thigh_axis_px_[side]) {
+      p[hip].x = *axis_x[side] + *hip_x_from_thigh_axis_px_[side];
       pose->confidence[hip] *= options_.corrected_confidence_factor;
     }
   }

@@ -110,8 +110,9 @@ struct TrackerOptions {
   // Lost hips move sideways with their thighs. A thigh's axis is the line through the middles of its
   // silhouette's horizontal runs between the knee and the hip, using runs no wider than thigh_max_width x
   // figure height that do not also hold the other leg (one thigh, not both or the pelvis). A hip's x offset
-  // from that axis is learnt while it is tracked; while it is lost, both knees are tracked and both thighs
-  // are read, it is put back at that offset (x only). 0: off.
+  // from that axis is learnt while it is tracked; while it is lost, it is put back at that offset (x only),
+  // if both knees are tracked and at least half a thigh bound below their hips and both thighs are read
+  // this frame. 0: off.
   double thigh_max_width = 0.16;
   // A lost wrist is re-seeded a hand length back from the tip of the hand-coloured blob within the arm's
   // reach (hand_colour.h), when the first frame's hands differ from the clothes; the arm-end and extremity
@@ -195,12 +196,13 @@ class JointTracker {
   std::array<bool, body::kJointCount> lost_{};
   std::array<int, body::kJointCount> frames_since_lost_{};  // Tracks since the joint was last lost
   std::array<cv::Point2f, body::kJointCount> start_from_head_px_{};  // joint - head at Start
-  bool head_anchors_ = false;  // KeepShouldersBelowTheHead applies (set by Start)
+  bool head_anchors_ = false;  // KeepShouldersBelowTheHead and CapShouldersBelowTheHead apply (set by Start)
   std::optional<HandColourModel> hand_colour_;  // learnt by Start
   std::array<bool, body::kJointCount> placed_by_colour_{};  // this Track's wrists re-seeded by hand colour
-  std::array<bool, body::kJointCount> own_hand_by_colour_{};
-  // [left, right] hip x minus its thigh's axis x, learnt while the hip is tracked (KeepLostHipsOnThighs).
-  std::array<std::optional<float>, 2> hip_from_thigh_axis_px_;  // of those, on a blob not the other hand's
+  std::array<bool, body::kJointCount> own_hand_by_colour_{};  // of those, on a blob not the other hand's
+  // [left, right] hip x minus its thigh's axis x at the hip's height, image pixels, learnt while the hip is
+  // tracked (KeepLostHipsOnThighs; reset by Start).
+  std::array<std::optional<float>, 2> hip_x_from_thigh_axis_px_;
 };
 
 // Abdomen and chest image positions derived from the tracked ones (same rule as the first frame): both on

@@ -454,6 +454,7 @@ TEST(Tracker, ShouldersDraggedDownByTheArmsStayNearTheHead) {
   uncapped.max_below_head = 0;
   const Pose2D kept = TrackShoulderBand(capped, frames), dragged = TrackShoulderBand(uncapped, frames);
   EXPECT_LT(Distance(kept.joint_in_image_px[body::kHead], p[body::kHead]), 1.0f);
+  // The shoulders (the neck sits in the head's column, which the band leaves alone).
   for (int j : {body::kLeftShoulder, body::kRightShoulder}) {
     const float start_below_px = p[j].y - p[body::kHead].y;
     EXPECT_GT(dragged.joint_in_image_px[j].y - p[j].y, 0.8f * kFrames * kStepPx) << body::kFileNames[j];  // the premise
@@ -581,6 +582,19 @@ TEST(Tracker, LostHipsFollowTheirThighs) {
                                                          pose.joint_in_image_px[body::kLeftHip].x ? in_px : -in_px;
     return pose;
   };
+  // Each thigh's silhouette runs 8 px further out than the joint line (the hip joint of many rigs sits
+  // inside the thigh's outline), so the hips sit 4 px inside their axes, which the rule must learn.
+  constexpr float kOutwardPx = 8;
+  const auto mask_of = [](const Pose2D& pose) {
+    cv::Mat mask = FigureMask(pose);
+    const auto& p = pose.joint_in_image_px;
+    for (int knee : {body::kLeftKnee, body::kRightKnee}) {
+      const int hip = body::kParents[knee], other_hip = knee == body::kLeftKnee ? body::kRightHip : body::kLeftHip;
+      const cv::Point2f out(p[hip].x > p[other_hip].x ? kOutwardPx : -kOutwardPx, 0);
+      cv::line(mask, p[hip] + out, p[knee] + out, 255, 12);
+    }
+    return mask;
+  };
   const auto track = [&](const TrackerOptions& options, std::vector<std::array<bool, body::kJointCount>>* lost) {
     JointTracker tracker(options, BoneLengthsPx());
     Pose2D out;
@@ -593,10 +607,10 @@ TEST(Tracker, LostHipsFollowTheirThighs) {
             .setTo(128);
       }
       if (f == 0) {
-        tracker.Start(image, truth, FigureMask(truth));
+        tracker.Start(image, truth, mask_of(truth));
         out = truth;
       } else {
-        out = tracker.Track(image, FigureMask(truth));
+        out = tracker.Track(image, mask_of(truth));
       }
       if (lost) lost->push_back(tracker.lost());
     }
@@ -615,7 +629,7 @@ TEST(Tracker, LostHipsFollowTheirThighs) {
   for (int hip : {body::kLeftHip, body::kRightHip}) {
     const float with_px = Distance(with_rule.joint_in_image_px[hip], truth.joint_in_image_px[hip]);
     const float without_px = Distance(without_rule.joint_in_image_px[hip], truth.joint_in_image_px[hip]);
-    EXPECT_LT(with_px, 2.0f) << body::kFileNames[hip];
+    EXPECT_LT(with_px, 2.0f) << body::kFileNames[hip];  // on the axis itself it would be 4 px off
     // Without it they keep about the shoulders' width: 11 px out, or 7 where the silhouette rule pulls one
     // into the torso's box.
     EXPECT_GT(without_px, 5.0f) << body::kFileNames[hip];
@@ -656,7 +670,10 @@ TEST(Tracker, LostHipsAreNotMovedOntoLegsSideBySide) {
       } else {
         out = tracker.Track(image, FigureMask(truth));
       }
-      if (f > kCoverFrom) EXPECT_TRUE(tracker.lost()[body::kLeftHip] && tracker.lost()[body::kRightHip]) << f;
+      if (f > kCoverFrom) {  // the premise: both hips lost, both knees tracked (so the rule does look)
+        EXPECT_TRUE(tracker.lost()[body::kLeftHip] && tracker.lost()[body::kRightHip]) << f;
+        EXPECT_FALSE(tracker.lost()[body::kLeftKnee] || tracker.lost()[body::kRightKnee]) << f;
+      }
     }
     return out;
   };
@@ -666,6 +683,7 @@ TEST(Tracker, LostHipsAreNotMovedOntoLegsSideBySide) {
   for (int hip : {body::kLeftHip, body::kRightHip}) {
     EXPECT_LT(Distance(with_rule.joint_in_image_px[hip], without_rule.joint_in_image_px[hip]), 0.01f)
         << body::kFileNames[hip];
+    EXPECT_EQ(with_rule.confidence[hip], without_rule.confidence[hip]) << body::kFileNames[hip];  // not fired
   }
   // The premise: mid-thigh, one run holds both legs and is narrower than the width bound.
   const Pose2D last = pose_at(kFrames - 1);

@@ -5,7 +5,7 @@
 # Idempotent: when every package is already installed apt is not touched, so a re-run takes seconds.
 #
 #   scripts/install-deps.sh          build + runtime
-#   scripts/install-deps.sh --test   also the test clients
+#   scripts/install-deps.sh --test   also the test clients (and the accuracy report's plotting)
 set -euo pipefail
 
 usage() { echo "usage: $0 [--test]" >&2; exit 2; }
@@ -27,6 +27,8 @@ if (( with_tests )); then
   # Blender has no Recommends on bookworm, so --no-install-recommends still gives a working headless
   # `blender --background`; its glTF importer needs python3-numpy (above).
   packages+=(blender assimp-utils)
+  # The accuracy report's pictures (tests/bench/accuracy.py, docs/accuracy.md).
+  packages+=(python3-matplotlib)
   # Fuzzing (scripts/sanitize-and-fuzz.sh): clang 16 with its libFuzzer/ASan runtime; Debian's default
   # clang 14 cannot compile libstdc++ 12's std::expected. llvm gives llvm-symbolizer for readable stacks.
   packages+=(clang-16 libclang-rt-16-dev llvm)
