@@ -623,19 +623,28 @@ void JointTracker::ApplyHandColour(const cv::Mat& frame_bgr, const cv::Mat& mask
 // sideways lean adds at most a third (jump's truth peaks at 1.29 x, CMU 06_01's at 1.38 x as it comes
 // toward the camera, which the growth covers). So one lower than max_below_head x its start height below
 // the head (x the growth) is raised to it, y only. After the parents are followed: a lost elbow that went
-// down with its shoulder is where the arm went, and raising it too would undo that.
+// down with its shoulder is where the arm went, and raising it too would undo that. But two lost hips
+// followed the mean shift of these tracked joints (FollowTorsoPlates), dragged part and all, so they are
+// raised by the mean of the raises (jump's landing: the hips sank 20-30 px with the shoulders).
 void JointTracker::CapShouldersBelowTheHead(Pose2D* pose) {
   if (options_.max_below_head <= 0 || !head_anchors_ || lost_[body::kHead]) return;
   auto& p = pose->joint_in_image_px;
+  float raised_sum_px = 0;
+  int tracked = 0;
   for (int j : {body::kNeck, body::kLeftShoulder, body::kRightShoulder}) {
     const float start_below_px = start_from_head_px_[j].y;
     const float lowest_allowed_y_px =
         p[body::kHead].y + static_cast<float>(options_.max_below_head) * growth_ * start_below_px;
-    if (start_below_px <= 0 || p[j].y <= lowest_allowed_y_px) continue;
-    p[j].y = lowest_allowed_y_px;
+    const float raise_px = start_below_px > 0 ? std::max(0.0f, p[j].y - lowest_allowed_y_px) : 0.0f;
+    if (!lost_[j]) raised_sum_px += raise_px, ++tracked;
+    if (raise_px <= 0) continue;
+    p[j].y -= raise_px;
     // The velocity is left as tracked: restarting it from the capped point measured worse (jump 1.38 ->
     // 1.41 %), since the next frame's LK starts from the capped point anyway.
     pose->confidence[j] *= options_.corrected_confidence_factor;
+  }
+  if (tracked > 0 && raised_sum_px > 0 && lost_[body::kLeftHip] && lost_[body::kRightHip]) {
+    for (int hip : {body::kLeftHip, body::kRightHip}) p[hip].y -= raised_sum_px / static_cast<float>(tracked);
   }
 }
 

@@ -33,7 +33,8 @@ struct TrackerOptions {
   // never below 1), so one at half its start size would trigger it.
   double min_below_head = 0.5;
   // Nor far below it: one lower than this x its start height below the head (x the growth) has been
-  // dragged down by an arm swinging over it, and is raised to that height (y only). 0: off.
+  // dragged down by an arm swinging over it, and is raised to that height (y only); two lost hips, which
+  // followed these joints, are raised by the mean raise of the tracked ones. 0: off.
   double max_below_head = 1.35;
   // A lost head (with a tracked neck), elbow, knee or ankle moves with its parent plus its decaying motion
   // relative to it.

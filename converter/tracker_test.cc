@@ -470,6 +470,37 @@ TEST(Tracker, ShouldersDraggedDownByTheArmsStayNearTheHead) {
   }
 }
 
+TEST(Tracker, LostHipsAreRaisedWithTheShouldersTheyFollowed) {
+  // As above, with plain cloth over both hips (flat grey: lost). The lost hips follow the mean shift of the
+  // tracked neck and shoulders (the torso plates), dragged part and all, and sink with them unless they
+  // are raised with the shoulders' cap.
+  const Pose2D start = RestImagePose({0, 0});
+  const auto& p = start.joint_in_image_px;
+  constexpr int kStepPx = 10, kFrames = 3;
+  std::vector<cv::Mat> frames;
+  for (int k = 1; k <= kFrames; ++k) {
+    cv::Mat image = ShoulderBandMoved(MovingTexture().Frame({0, 0}), start, k * kStepPx);
+    const cv::Point a(p[body::kRightHip]), b(p[body::kLeftHip]);
+    image(cv::Rect(cv::Point(std::min(a.x, b.x) - 30, a.y - 22), cv::Point(std::max(a.x, b.x) + 31, a.y + 23)))
+        .setTo(128);
+    frames.push_back(image);
+  }
+  TrackerOptions uncapped;
+  uncapped.max_below_head = 0;
+  const Pose2D capped_run = TrackShoulderBand({}, frames), uncapped_run = TrackShoulderBand(uncapped, frames);
+  for (int hip : {body::kLeftHip, body::kRightHip}) {
+    const float sunk_px = uncapped_run.joint_in_image_px[hip].y - p[hip].y;
+    const float kept_px = capped_run.joint_in_image_px[hip].y - p[hip].y;
+    EXPECT_GT(sunk_px, 12.0f) << body::kFileNames[hip];  // the premise: they followed the dragged shoulders
+    // The first frame's shoulders are capped only past 1.35 x: what they sank below the cap is kept.
+    EXPECT_LT(std::abs(kept_px), 7.0f) << body::kFileNames[hip];
+    // Raised, not moved sideways (the shoulders' x, and so the plates' shift, differ a little with the cap).
+    EXPECT_NEAR(capped_run.joint_in_image_px[hip].x, uncapped_run.joint_in_image_px[hip].x, 1.0f);
+    std::printf("%s: %.1f px low with the cap, %.1f px without\n", std::string(body::kFileNames[hip]).c_str(),
+                kept_px, sunk_px);
+  }
+}
+
 // The left ankle has followed the right leg (the legs crossed in a side view) onto its lower shin, and is
 // lost there in the next frame while the right ankle is tracked and the silhouette shows two separate
 // feet: it goes to the empty one.
