@@ -643,7 +643,7 @@ void JointTracker::CapShouldersBelowTheHead(Pose2D* pose) {
     // 1.41 %), since the next frame's LK starts from the capped point anyway.
     pose->confidence[j] *= options_.corrected_confidence_factor;
   }
-  if (tracked > 0 && raised_sum_px > 0 && lost_[body::kLeftHip] && lost_[body::kRightHip]) {
+  if (options_.rigid_torso && tracked > 0 && raised_sum_px > 0 && lost_[body::kLeftHip] && lost_[body::kRightHip]) {
     for (int hip : {body::kLeftHip, body::kRightHip}) p[hip].y -= raised_sum_px / static_cast<float>(tracked);
   }
 }

@@ -495,9 +495,22 @@ TEST(Tracker, LostHipsAreRaisedWithTheShouldersTheyFollowed) {
     // The first frame's shoulders are capped only past 1.35 x: what they sank below the cap is kept.
     EXPECT_LT(std::abs(kept_px), 7.0f) << body::kFileNames[hip];
     // Raised, not moved sideways (the shoulders' x, and so the plates' shift, differ a little with the cap).
-    EXPECT_NEAR(capped_run.joint_in_image_px[hip].x, uncapped_run.joint_in_image_px[hip].x, 1.0f);
+    EXPECT_NEAR(capped_run.joint_in_image_px[hip].x, uncapped_run.joint_in_image_px[hip].x, 1.0f) << body::kFileNames[hip];
     std::printf("%s: %.1f px low with the cap, %.1f px without\n", std::string(body::kFileNames[hip]).c_str(),
                 kept_px, sunk_px);
+  }
+  // One frame: the hips are raised by the mean raise of the three tracked joints they followed (the neck,
+  // in the head's column, is not dragged and counts as a raise of 0).
+  const std::vector<cv::Mat> one(frames.begin(), frames.begin() + 1);
+  const Pose2D capped_once = TrackShoulderBand({}, one), uncapped_once = TrackShoulderBand(uncapped, one);
+  float raise_sum_px = 0;
+  for (int j : {body::kNeck, body::kLeftShoulder, body::kRightShoulder}) {
+    raise_sum_px += uncapped_once.joint_in_image_px[j].y - capped_once.joint_in_image_px[j].y;
+  }
+  ASSERT_GT(raise_sum_px, 5.0f);  // the premise: the shoulders were capped
+  for (int hip : {body::kLeftHip, body::kRightHip}) {
+    EXPECT_NEAR(uncapped_once.joint_in_image_px[hip].y - capped_once.joint_in_image_px[hip].y, raise_sum_px / 3, 0.2f)
+        << body::kFileNames[hip];
   }
 }
 
