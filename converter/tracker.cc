@@ -617,6 +617,19 @@ void JointTracker::ApplyHandColour(const cv::Mat& frame_bgr, const cv::Mat& mask
 // the torso plates and the hips follow (jump: shoulders 25 px above the head). The head is the best-tracked
 // joint (hair and face have texture), and the neck and shoulders hang below it by nearly a constant amount:
 // a bowed head shortens it to about 2/3 (dribble, jump truth).
+void JointTracker::KeepShouldersBelowTheHead(Pose2D* pose) {
+  if (options_.min_below_head <= 0 || !head_anchors_ || lost_[body::kHead]) return;
+  auto& p = pose->joint_in_image_px;
+  for (int j : {body::kNeck, body::kLeftShoulder, body::kRightShoulder}) {
+    const float start_below_px = start_from_head_px_[j].y;
+    if (start_below_px <= 0 || p[j].y - p[body::kHead].y >= options_.min_below_head * growth_ * start_below_px) continue;
+    p[j] = p[body::kHead] + start_from_head_px_[j] * growth_;
+    velocity_px_[j] = p[j] - previous_pose_.joint_in_image_px[j];
+    pose->confidence[j] *= options_.corrected_confidence_factor;
+    lost_[j] = false;  // placed, so the plates can lean on it
+  }
+}
+
 // The other way, LK on a shoulder follows an arm that swings down over it (jump's landing: the forearms fold
 // up in front of the shoulders, which were dragged 30-50 px down). No pose of an upright body puts the neck
 // or a shoulder much farther below the head than at the start: a head tilted away from a shoulder or a
@@ -645,19 +658,6 @@ void JointTracker::CapShouldersBelowTheHead(Pose2D* pose) {
   }
   if (options_.rigid_torso && tracked > 0 && raised_sum_px > 0 && lost_[body::kLeftHip] && lost_[body::kRightHip]) {
     for (int hip : {body::kLeftHip, body::kRightHip}) p[hip].y -= raised_sum_px / static_cast<float>(tracked);
-  }
-}
-
-void JointTracker::KeepShouldersBelowTheHead(Pose2D* pose) {
-  if (options_.min_below_head <= 0 || !head_anchors_ || lost_[body::kHead]) return;
-  auto& p = pose->joint_in_image_px;
-  for (int j : {body::kNeck, body::kLeftShoulder, body::kRightShoulder}) {
-    const float start_below_px = start_from_head_px_[j].y;
-    if (start_below_px <= 0 || p[j].y - p[body::kHead].y >= options_.min_below_head * growth_ * start_below_px) continue;
-    p[j] = p[body::kHead] + start_from_head_px_[j] * growth_;
-    velocity_px_[j] = p[j] - previous_pose_.joint_in_image_px[j];
-    pose->confidence[j] *= options_.corrected_confidence_factor;
-    lost_[j] = false;  // placed, so the plates can lean on it
   }
 }
 
