@@ -25,7 +25,10 @@ struct TrackerOptions {
   // synthetic clips 2D mean 2.29 -> 2.23 %, p95 7.65 -> 7.49 %; 6 px helps walk-perspective more but jump less.
   double max_forward_backward_doubtful_px = 3;
   float doubtful_confidence_factor = 0.9f;
-  // A lost neck, shoulder or hip follows the similarity transform of the torso joints still tracked.
+  // A lost neck, shoulder or hip follows the tracked joints of its plate (neck and shoulders; the two hips):
+  // their similarity transform when two are tracked (a reference too narrow, or turning or scaling too much
+  // in one frame, leaves the joint at its prediction), the shift of one, and with none the mean shift of the
+  // other plate's tracked joints.
   bool rigid_torso = true;
   // The neck and shoulders stay below the head: one whose height below it falls under this x its height
   // at the start (x the growth, below) has been dragged up by a raised arm, and is put back at its start
