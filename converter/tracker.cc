@@ -88,6 +88,7 @@ bool TrackerOptions::Check() const {
          lost_confidence_factor >= 0 && lost_confidence_factor <= 1 && mask_search_px >= 0 && bone_slack >= 0 &&
          growth_window_frames >= 0 && growth_deadband >= 0 && growth_deadband < 1 && feet_band >= 0 &&
          feet_band < 1 && feet_ground >= 0 && feet_ground <= 1 && feet_min_area >= 0 && feet_min_area <= 1 &&
+         feet_tie_min_confidence >= 0 && feet_tie_min_confidence <= 1 &&
          extremity_slack >= 0 && extremity_slack < 1 && extremity_cone_cos < 1 && extremity_fan_deg >= 0 &&
          extremity_min_limb >= 0 &&
          arm_upper_arm_cone_deg >= 0 && arm_upper_arm_cone_deg < 180 && min_below_head >= 0 && min_below_head < 1 &&
@@ -107,6 +108,24 @@ constexpr double kMaxRigidTurnRad = 0.17;     // per frame (about 10 degrees)
 // the two hips.
 constexpr std::array<std::array<int, 3>, 2> kTorsoPlates = {{{body::kNeck, body::kLeftShoulder, body::kRightShoulder},
                                                              {body::kLeftHip, body::kRightHip, -1}}};
+
+// Of two ankles on one foot, the one that followed the other leg there, or -1 if nothing says which. The
+// one lost more recently came onto this foot by losing its own. A tie (both lost in the same frame, this one
+// or an earlier one, and tracked alike since; or neither lost since the start; walk-across loses both for 20
+// frames at a time): the one whose confidence is under half the other's, if the other's is at least
+// `min_confidence`. Confidence halves with each lost frame and regains 0.2 with each tracked one, so the
+// lower has mostly been lost longer or more recently; two near 0 say nothing (CMU 06_01: moving the lower
+// of two near 1e-5 took the wrong foot). Restricted to both lost this frame, Xia neutral_01 lost its gain
+// (2.60 -> 2.84 %).
+int AnkleThatFollowedTheOtherLeg(const int (&ankles)[2], const std::array<int, body::kJointCount>& frames_since_lost,
+                                 const Pose2D& pose, double min_confidence) {
+  const int since[2] = {frames_since_lost[ankles[0]], frames_since_lost[ankles[1]]};
+  if (since[0] != since[1]) return since[0] < since[1] ? ankles[0] : ankles[1];
+  const float c[2] = {pose.confidence[ankles[0]], pose.confidence[ankles[1]]};
+  const int surer = c[0] >= c[1] ? 0 : 1;
+  if (c[surer] < min_confidence || c[surer] <= 2 * c[1 - surer]) return -1;
+  return ankles[1 - surer];
+}
 
 // The similarity (rotation, scale, translation) that best maps `from` onto `to` (least squares, >= 2 points).
 bool FitSimilarity(const std::vector<cv::Point2f>& from, const std::vector<cv::Point2f>& to, cv::Matx23f* map) {
@@ -537,18 +556,35 @@ void JointTracker::ApplyFeet(const cv::Mat& mask, const cv::Rect& extent, Pose2D
     return which;
   };
   const int on[2] = {blob_of(p[ankles[0]]), blob_of(p[ankles[1]])};
-  // The suspect: lost more recently (it came onto this foot by losing its own); a tie says nothing.
-  if (on[0] != on[1] || frames_since_lost_[ankles[0]] == frames_since_lost_[ankles[1]]) return;
-  const int ankle = frames_since_lost_[ankles[0]] < frames_since_lost_[ankles[1]] ? ankles[0] : ankles[1];
-  // The middle of the empty blob's bottom row (mid-sole; seen from the side, ahead of the ankle).
+  if (on[0] != on[1]) return;
+  const int ankle = AnkleThatFollowedTheOtherLeg(ankles, frames_since_lost_, *pose, options_.feet_tie_min_confidence);
+  if (ankle < 0) return;
   const int empty = blobs[1 - on[0]], row = bottom_row(empty);
-  int sum_x = 0, n = 0;
-  for (int x = 0; x < labels.cols; ++x) {
-    if (labels.at<int>(row, x) == empty) sum_x += x, ++n;
+  // The middle of the empty blob's pixels on one band-local row; false if it has none there.
+  const auto middle_x = [&](int r, float* x_px) {
+    if (r < 0 || r >= labels.rows) return false;
+    int sum_x = 0, n = 0;
+    for (int x = 0; x < labels.cols; ++x) {
+      if (labels.at<int>(r, x) == empty) sum_x += x, ++n;
+    }
+    if (n > 0) *x_px = static_cast<float>(band.x) + static_cast<float>(sum_x) / static_cast<float>(n);
+    return n > 0;
+  };
+  // An ankle's height above the sole, on the shin's axis: the line through the blob's middles two and three
+  // ankle heights up (the lower shin, above the foot), extrapolated down to it. Seen from the side the foot
+  // reaches ahead of the ankle, so the middle of the sole (the eighth session's rule) put it 36-43 px ahead in
+  // walk-across, and LK kept that offset through each stance; one row's middle, with the shin inclined, was
+  // 15 px off in a frontal walk (Xia old_13). Without those rows, the middle of the sole.
+  const float ankle_up_px = end_length_px_[ankle];
+  const int lower_up = cvRound(2 * ankle_up_px), upper_up = cvRound(3 * ankle_up_px);  // rows above the sole
+  float x_px, lower_shin_x_px, upper_shin_x_px;
+  if (upper_up > lower_up && middle_x(row - lower_up, &lower_shin_x_px) && middle_x(row - upper_up, &upper_shin_x_px)) {
+    x_px = lower_shin_x_px + (lower_shin_x_px - upper_shin_x_px) * (static_cast<float>(lower_up) - ankle_up_px) /
+                                 static_cast<float>(upper_up - lower_up);
+  } else if (!middle_x(row, &x_px)) {
+    return;
   }
-  if (n == 0) return;
-  p[ankle] = cv::Point2f(static_cast<float>(band.x) + static_cast<float>(sum_x) / static_cast<float>(n),
-                         static_cast<float>(band.y + row) - end_length_px_[ankle]);
+  p[ankle] = cv::Point2f(x_px, static_cast<float>(band.y + row) - ankle_up_px);
   velocity_px_[ankle] = cv::Point2f(0, 0);
   pose->confidence[ankle] *= options_.corrected_confidence_factor;
   lost_[ankle] = false;  // placed: the bone rule moves its (lost) knee to it, not it back to the knee

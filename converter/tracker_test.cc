@@ -514,6 +514,14 @@ TEST(Tracker, LostHipsAreRaisedWithTheShouldersTheyFollowed) {
   }
 }
 
+// Unrelated texture (a different noise) over a square around `centre`: LK and the appearance check lose
+// what was there.
+void CoverWithNoise(cv::Mat* image, cv::Point centre, int seed) {
+  cv::Mat cover(21, 21, CV_8U);
+  cv::RNG(seed).fill(cover, cv::RNG::UNIFORM, 0, 256);
+  cover.copyTo((*image)(cv::Rect(centre.x - 10, centre.y - 10, 21, 21)));
+}
+
 // The left ankle has followed the right leg (the legs crossed in a side view) onto its lower shin, and is
 // lost there in the next frame while the right ankle is tracked and the silhouette shows two separate
 // feet: it goes to the empty one.
@@ -525,10 +533,7 @@ TEST(Tracker, AnAnkleOnTheOtherLegGoesToTheEmptyFoot) {
   // 26 px up the shin: out of the right ankle's LK window, so that the cover below hides the left alone.
   start.joint_in_image_px[body::kLeftAnkle] = start.joint_in_image_px[body::kRightAnkle] + cv::Point2f(0, -26);
   cv::Mat next = texture.Frame(kStep);
-  cv::Mat cover(21, 21, CV_8U);
-  cv::RNG(5).fill(cover, cv::RNG::UNIFORM, 0, 256);  // unrelated texture over where the left ankle sits
-  const cv::Point c(start.joint_in_image_px[body::kLeftAnkle] + kStep);
-  cover.copyTo(next(cv::Rect(c.x - 10, c.y - 10, 21, 21)));
+  CoverWithNoise(&next, cv::Point(start.joint_in_image_px[body::kLeftAnkle] + kStep), 5);  // where the left sits
   const cv::Mat mask = FigureMask(truth);
   const auto track = [&](const TrackerOptions& options) {
     JointTracker tracker(options, BoneLengthsPx());
@@ -543,6 +548,70 @@ TEST(Tracker, AnAnkleOnTheOtherLegGoesToTheEmptyFoot) {
   ASSERT_GT(feet_apart_px, 15.0f);
   EXPECT_LT(Distance(track(TrackerOptions{}), truth.joint_in_image_px[body::kLeftAnkle]), 4.0f);
   EXPECT_GT(Distance(track(without), truth.joint_in_image_px[body::kLeftAnkle]), 20.0f);  // still on the right leg
+}
+
+// Seen from the side, a foot reaches ahead of its ankle: here each sole runs 24 px ahead of the shin, so the
+// middle of the sole is over 7 px ahead of the ankle. The left ankle, on the right leg and lost, goes onto the
+// empty foot's shin axis.
+TEST(Tracker, AnAnkleSentToTheEmptyFootSitsOverItsShinNotMidSole) {
+  const MovingTexture texture;
+  const Pose2D truth = RestImagePose(kStep);
+  Pose2D start = RestImagePose({0, 0});
+  start.joint_in_image_px[body::kLeftAnkle] = start.joint_in_image_px[body::kRightAnkle] + cv::Point2f(0, -26);
+  cv::Mat next = texture.Frame(kStep);
+  CoverWithNoise(&next, cv::Point(start.joint_in_image_px[body::kLeftAnkle] + kStep), 5);
+  cv::Mat mask = FigureMask(truth);
+  const cv::Rect extent = cv::boundingRect(mask);
+  const cv::Point2f left_ankle = truth.joint_in_image_px[body::kLeftAnkle];
+  for (int ankle : {body::kLeftAnkle, body::kRightAnkle}) {
+    const cv::Point2f a = truth.joint_in_image_px[ankle];
+    cv::rectangle(mask, cv::Point(cvRound(a.x) - 6, extent.br().y - 7), cv::Point(cvRound(a.x) + 24, extent.br().y - 1),
+                  255, cv::FILLED);
+  }
+  // The premise: the middle of the left foot's bottom row is well ahead of the ankle.
+  int sum_x = 0, n = 0;
+  for (int x = cvRound(left_ankle.x) - 8; x <= cvRound(left_ankle.x) + 30; ++x) {  // this foot alone
+    if (mask.at<uchar>(extent.br().y - 1, x)) sum_x += x, ++n;
+  }
+  ASSERT_GT(n, 0);
+  ASSERT_GT(static_cast<float>(sum_x) / static_cast<float>(n) - left_ankle.x, 7.0f);
+  JointTracker tracker(TrackerOptions{}, BoneLengthsPx());
+  tracker.Start(texture.Frame({0, 0}), start, FigureMask(RestImagePose({0, 0})));
+  const Pose2D out = tracker.Track(next, mask);
+  EXPECT_NEAR(out.joint_in_image_px[body::kLeftAnkle].x, left_ankle.x, 2.0f);
+  EXPECT_LT(Distance(out.joint_in_image_px[body::kLeftAnkle], left_ankle), 4.0f);
+}
+
+// Both ankles on the right foot, at a tie in when they were lost (both lost in this frame, or neither since
+// the start): the one whose confidence is under half the other's has followed the other leg and goes to
+// the empty foot. At equal confidences, or two too low to mean anything, nothing says which, and both stay.
+TEST(Tracker, OfTwoAnklesOnOneFootTheLessConfidentGoesToTheEmptyOne) {
+  const MovingTexture texture;
+  const Pose2D truth = RestImagePose(kStep);
+  const cv::Point2f left_ankle = truth.joint_in_image_px[body::kLeftAnkle];
+  const auto track = [&](float left_confidence, float right_confidence, bool covered = true) {
+    Pose2D start = RestImagePose({0, 0});
+    start.joint_in_image_px[body::kLeftAnkle] = start.joint_in_image_px[body::kRightAnkle] + cv::Point2f(0, -26);
+    start.confidence[body::kLeftAnkle] = left_confidence;
+    start.confidence[body::kRightAnkle] = right_confidence;
+    cv::Mat next = texture.Frame(kStep);
+    if (covered) {
+      CoverWithNoise(&next, cv::Point(start.joint_in_image_px[body::kLeftAnkle] + kStep), 5);
+      CoverWithNoise(&next, cv::Point(start.joint_in_image_px[body::kRightAnkle] + kStep), 6);
+    }
+    JointTracker tracker(TrackerOptions{}, BoneLengthsPx());
+    tracker.Start(texture.Frame({0, 0}), start, FigureMask(RestImagePose({0, 0})));
+    const Pose2D out = tracker.Track(next, FigureMask(truth));
+    // The premise: the right ankle was lost (covered) or tracked (not) as asked, and stays on its foot. Had
+    // the left not been lost with it, the right, lost more recently, would have gone to the left foot.
+    EXPECT_EQ(tracker.lost()[body::kRightAnkle], covered);
+    EXPECT_GT(Distance(out.joint_in_image_px[body::kRightAnkle], left_ankle), 20.0f);
+    return Distance(out.joint_in_image_px[body::kLeftAnkle], left_ankle);
+  };
+  EXPECT_LT(track(0.3f, 1.0f), 4.0f);         // lost: 0.15 against 0.5
+  EXPECT_LT(track(0.2f, 1.0f, false), 4.0f);  // tracked since the start: 0.4 against 1
+  EXPECT_GT(track(1.0f, 1.0f), 20.0f);        // equal: still on the right leg
+  EXPECT_GT(track(0.02f, 0.08f), 20.0f);      // 0.01 against 0.04, under feet_tie_min_confidence
 }
 
 // A crouch: the hips dropped 0.7 of a thigh, the thighs pointing at the camera (knees 0.3 of a thigh below
