@@ -93,7 +93,7 @@ bool TrackerOptions::Check() const {
          extremity_min_limb >= 0 &&
          arm_upper_arm_cone_deg >= 0 && arm_upper_arm_cone_deg < 180 && min_below_head >= 0 && min_below_head < 1 &&
          (max_below_head == 0 || max_below_head > 1) &&
-         other_hand_radius >= 0 && knee_min_rise >= 0 && knee_min_rise < 1 && thigh_max_width >= 0 &&
+         other_hand_radius >= 0 && knee_min_rise >= 0 && knee_min_rise < 1 && knee_max_off_leg >= 0 && thigh_max_width >= 0 &&
          thigh_max_width < 1 &&
          hand_colour_options.Check();
 }
@@ -697,6 +697,32 @@ void JointTracker::CapShouldersBelowTheHead(Pose2D* pose) {
   }
 }
 
+// A lost knee well off the line from its hip to its (tracked or placed) ankle has followed the other leg:
+// seen from the side the legs cross at every step, and walk-across ran with both knees on one leg for half
+// its strides, 40-60 px off. The true knee is near that line in the image: within 0.17 of a shank on the four
+// frontal shared clips, and within 0.49 (median 0.21) seen from the side, where the walk bends it sideways.
+// So it is moved sideways onto the line at its own height (which the hip it followed, and the rule below,
+// decide). Putting it on the line at the thigh's share of thigh + shank gained walk-across more (PA-MPJPE
+// -17.6 mm against -10.0; its knees also sit 20-27 px low), but put a crouching knee, its thigh foreshortened
+// toward the camera, too low (Tracker.ALostKneeIsNotLeftBelowItsAnkle failed). Only far off the line
+// (knee_max_off_leg x the shank's bound): moving every lost knee onto it cost walk-perspective 1.01 -> 1.06 %
+// and dribble's protocol 4.62 -> 5.32 %.
+void JointTracker::KeepLostKneesOnTheirLegs(Pose2D* pose) {
+  if (options_.knee_max_off_leg <= 0) return;
+  auto& p = pose->joint_in_image_px;
+  for (int ankle : {body::kLeftAnkle, body::kRightAnkle}) {
+    const int knee = kParents[ankle], hip = kParents[knee];
+    const float shank_px = image_bone_max_px_[ankle];
+    const cv::Point2f leg = p[ankle] - p[hip], knee_from_hip = p[knee] - p[hip];
+    const float leg_px = Length(leg);
+    // Only a leg that hangs (the ankle below the hip): the line's x at the knee's height.
+    if (!lost_[knee] || lost_[ankle] || leg.y <= 0.5f * leg_px || shank_px <= 0) continue;
+    const float off_leg_px = std::abs(knee_from_hip.x * leg.y - knee_from_hip.y * leg.x) / leg_px;
+    if (off_leg_px < static_cast<float>(options_.knee_max_off_leg) * shank_px) continue;
+    p[knee].x = p[hip].x + leg.x * (p[knee].y - p[hip].y) / leg.y;
+  }
+}
+
 // A lost knee moves with its lost hip (limb_follows_parent), so when the hips drop into a crouch it can sink
 // below its tracked ankle (jump's landing: 90 px off). In an upright body the knee is above the ankle, so a
 // lost one is raised to knee_min_rise x the shank's bound above it (before the bone and silhouette rules,
@@ -945,6 +971,7 @@ Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask, const cv::M
   ApplyArmEnds(mask, &pose);
   ApplyFeet(mask, silhouette, &pose);
   ApplyExtremities(mask, &pose);
+  KeepLostKneesOnTheirLegs(&pose);
   KeepKneesAboveAnkles(&pose);
   KeepLostHipsOnThighs(mask, &pose);
   ApplyBoneLimits(&pose);

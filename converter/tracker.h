@@ -113,6 +113,11 @@ struct TrackerOptions {
   // above the ankle, before the bone and silhouette rules; 0: off. Of 0.25-0.8, 0.4 measured best: 0.6
   // gains more on jump but costs Xia old_13, and 0.7 and up cost dribble too.
   double knee_min_rise = 0.4;
+  // A lost knee farther than this x the shank's image bound from the line through its hip and its tracked
+  // (or placed) ankle, the leg hanging, has followed the other leg, and is moved sideways onto that line
+  // (x only; before the rule above); 0: off. 0.3 gained walk-across's paper protocol (5.72 -> 4.24 %) but
+  // cost Xia old_13 2.13 -> 2.22 % and PA-MPJPE +9.2 mm; 0.7 lost walk-across's gain.
+  double knee_max_off_leg = 0.5;
   // Lost hips move sideways with their thighs. A thigh's axis is the line through the middles of its
   // silhouette's horizontal runs between the knee and the hip, using runs no wider than thigh_max_width x
   // figure height that do not also hold the other leg (one thigh, not both or the pelvis). A hip's x offset
@@ -164,6 +169,7 @@ class JointTracker {
   bool Reacquire(int joint, const cv::Mat& image, cv::Point2f centre, cv::Point2f* found) const;
   void KeepShouldersBelowTheHead(Pose2D* pose);
   void CapShouldersBelowTheHead(Pose2D* pose);
+  void KeepLostKneesOnTheirLegs(Pose2D* pose);
   void KeepKneesAboveAnkles(Pose2D* pose);
   void KeepLostHipsOnThighs(const cv::Mat& mask, Pose2D* pose);
   void FollowTorsoPlates(Pose2D* pose);

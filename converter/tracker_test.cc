@@ -614,6 +614,38 @@ TEST(Tracker, OfTwoAnklesOnOneFootTheLessConfidentGoesToTheEmptyOne) {
   EXPECT_GT(track(0.02f, 0.08f), 20.0f);      // 0.01 against 0.04, under feet_tie_min_confidence
 }
 
+// The left knee has followed the right leg (the legs crossed in a side view) and is lost there, while its
+// hip and ankle are tracked on their own leg: it moves sideways back onto the line between them.
+TEST(Tracker, ALostKneeOnTheOtherLegGoesBackOntoItsOwn) {
+  const MovingTexture texture;
+  const Pose2D truth = RestImagePose(kStep);
+  const cv::Point2f left_knee = truth.joint_in_image_px[body::kLeftKnee];
+  {
+    const float up_px = 0;  // on the right knee
+    Pose2D start = RestImagePose({0, 0});
+    start.joint_in_image_px[body::kLeftKnee] = start.joint_in_image_px[body::kRightKnee] + cv::Point2f(2, -up_px);
+    cv::Mat next = texture.Frame(kStep);
+    CoverWithNoise(&next, cv::Point(start.joint_in_image_px[body::kLeftKnee] + kStep), 7);
+    const auto track = [&](const TrackerOptions& options) {
+      JointTracker tracker(options, BoneLengthsPx());
+      tracker.Start(texture.Frame({0, 0}), start, FigureMask(RestImagePose({0, 0})));
+      const Pose2D out = tracker.Track(next, FigureMask(truth));
+      EXPECT_TRUE(tracker.lost()[body::kLeftKnee]);  // the premises
+      EXPECT_FALSE(tracker.lost()[body::kLeftAnkle]);
+      EXPECT_FALSE(tracker.lost()[body::kLeftHip]);
+      return out.joint_in_image_px[body::kLeftKnee];
+    };
+    TrackerOptions without;
+    without.knee_max_off_leg = 0;
+    const cv::Point2f with_rule = track(TrackerOptions{}), without_rule = track(without);
+    std::printf("lost left knee %.0f px up: x %.1f px off with the rule, %.1f px without\n", up_px,
+                with_rule.x - left_knee.x, without_rule.x - left_knee.x);
+    EXPECT_NEAR(with_rule.x, left_knee.x, 2.0f);
+    // Without it the bone rule only pulls it part of the way (the thigh bound from the left hip).
+    EXPECT_GT(std::abs(without_rule.x - left_knee.x), 4.0f);
+  }
+}
+
 // A crouch: the hips dropped 0.7 of a thigh, the thighs pointing at the camera (knees 0.3 of a thigh below
 // the hips), the shanks upright. The tracker starts with the left knee sunk to its ankle's level, on the
 // toe, as a lost knee that followed the dropping hips (jump's landing), and unrelated texture covers that
