@@ -93,7 +93,8 @@ bool TrackerOptions::Check() const {
          extremity_min_limb >= 0 &&
          arm_upper_arm_cone_deg >= 0 && arm_upper_arm_cone_deg < 180 && min_below_head >= 0 && min_below_head < 1 &&
          (max_below_head == 0 || max_below_head > 1) &&
-         other_hand_radius >= 0 && knee_min_rise >= 0 && knee_min_rise < 1 && knee_max_off_leg >= 0 && thigh_max_width >= 0 &&
+         other_hand_radius >= 0 && knee_min_rise >= 0 && knee_min_rise < 1 && knee_max_off_leg >= 0 &&
+         thigh_max_width >= 0 &&
          thigh_max_width < 1 &&
          hand_colour_options.Check();
 }
@@ -699,27 +700,29 @@ void JointTracker::CapShouldersBelowTheHead(Pose2D* pose) {
 
 // A lost knee well off the line from its hip to its (tracked or placed) ankle has followed the other leg:
 // seen from the side the legs cross at every step, and walk-across ran with both knees on one leg for half
-// its strides, 40-60 px off. The true knee is near that line in the image: within 0.17 of a shank on the four
-// frontal shared clips, and within 0.49 (median 0.21) seen from the side, where the walk bends it sideways.
-// So it is moved sideways onto the line at its own height (which the hip it followed, and the rule below,
-// decide). Putting it on the line at the thigh's share of thigh + shank gained walk-across more (PA-MPJPE
-// -17.6 mm against -10.0; its knees also sit 20-27 px low), but put a crouching knee, its thigh foreshortened
-// toward the camera, too low (Tracker.ALostKneeIsNotLeftBelowItsAnkle failed). Only far off the line
-// (knee_max_off_leg x the shank's bound): moving every lost knee onto it cost walk-perspective 1.01 -> 1.06 %
-// and dribble's protocol 4.62 -> 5.32 %.
+// its strides, 40-60 px off. The true knee is near that line in the image: within 0.17 of its shank's image
+// length on the four frontal shared clips, and within 0.49 (median 0.21) seen from the side, where the
+// walk bends it sideways. So it is moved sideways onto the line at its height (after the raise above
+// ankles, so at its final one). Putting it on the line at the thigh's share of thigh + shank gained
+// walk-across more (PA-MPJPE -17.6 mm against -10.0, both at a 0.3 threshold; its knees also sit 20-27 px
+// low) but put a crouching knee, its thigh foreshortened toward the camera, too low. Moving every lost knee
+// onto the line cost walk-perspective 1.01 -> 1.06 % and dribble's protocol 4.62 -> 5.32 %. The hip may be
+// lost too (walk-across's right hip is, in 125 of 133 frames): the plates keep it near its place. The
+// confidence is left to the loss's own decay (x 0.5 a frame), and the velocity to FollowParents.
 void JointTracker::KeepLostKneesOnTheirLegs(Pose2D* pose) {
   if (options_.knee_max_off_leg <= 0) return;
   auto& p = pose->joint_in_image_px;
+  constexpr float kMinHangCos = 0.5f;  // the leg within 60 degrees of straight down in the image
   for (int ankle : {body::kLeftAnkle, body::kRightAnkle}) {
     const int knee = kParents[ankle], hip = kParents[knee];
-    const float shank_px = image_bone_max_px_[ankle];
-    const cv::Point2f leg = p[ankle] - p[hip], knee_from_hip = p[knee] - p[hip];
-    const float leg_px = Length(leg);
-    // Only a leg that hangs (the ankle below the hip): the line's x at the knee's height.
-    if (!lost_[knee] || lost_[ankle] || leg.y <= 0.5f * leg_px || shank_px <= 0) continue;
-    const float off_leg_px = std::abs(knee_from_hip.x * leg.y - knee_from_hip.y * leg.x) / leg_px;
-    if (off_leg_px < static_cast<float>(options_.knee_max_off_leg) * shank_px) continue;
-    p[knee].x = p[hip].x + leg.x * (p[knee].y - p[hip].y) / leg.y;
+    const float shank_max_px = image_bone_max_px_[ankle];
+    const cv::Point2f hip_to_ankle_px = p[ankle] - p[hip], hip_to_knee_px = p[knee] - p[hip];
+    const float leg_px = Length(hip_to_ankle_px);
+    if (!lost_[knee] || lost_[ankle] || hip_to_ankle_px.y <= kMinHangCos * leg_px || shank_max_px <= 0) continue;
+    const float off_leg_px =
+        std::abs(hip_to_knee_px.x * hip_to_ankle_px.y - hip_to_knee_px.y * hip_to_ankle_px.x) / leg_px;
+    if (off_leg_px < static_cast<float>(options_.knee_max_off_leg) * shank_max_px) continue;
+    p[knee].x = p[hip].x + hip_to_ankle_px.x * hip_to_knee_px.y / hip_to_ankle_px.y;
   }
 }
 
@@ -971,8 +974,8 @@ Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask, const cv::M
   ApplyArmEnds(mask, &pose);
   ApplyFeet(mask, silhouette, &pose);
   ApplyExtremities(mask, &pose);
-  KeepLostKneesOnTheirLegs(&pose);
   KeepKneesAboveAnkles(&pose);
+  KeepLostKneesOnTheirLegs(&pose);  // after the raise: the line's x at the knee's final height
   KeepLostHipsOnThighs(mask, &pose);
   ApplyBoneLimits(&pose);
   pull_inside();

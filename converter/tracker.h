@@ -115,8 +115,7 @@ struct TrackerOptions {
   double knee_min_rise = 0.4;
   // A lost knee farther than this x the shank's image bound from the line through its hip and its tracked
   // (or placed) ankle, the leg hanging, has followed the other leg, and is moved sideways onto that line
-  // (x only; before the rule above); 0: off. 0.3 gained walk-across's paper protocol (5.72 -> 4.24 %) but
-  // cost Xia old_13 2.13 -> 2.22 % and PA-MPJPE +9.2 mm; 0.7 lost walk-across's gain.
+  // (x only; after the rule above); 0: off.
   double knee_max_off_leg = 0.5;
   // Lost hips move sideways with their thighs. A thigh's axis is the line through the middles of its
   // silhouette's horizontal runs between the knee and the hip, using runs no wider than thigh_max_width x

@@ -621,9 +621,11 @@ TEST(Tracker, ALostKneeOnTheOtherLegGoesBackOntoItsOwn) {
   const Pose2D truth = RestImagePose(kStep);
   const cv::Point2f left_knee = truth.joint_in_image_px[body::kLeftKnee];
   {
-    const float up_px = 0;  // on the right knee
     Pose2D start = RestImagePose({0, 0});
-    start.joint_in_image_px[body::kLeftKnee] = start.joint_in_image_px[body::kRightKnee] + cv::Point2f(2, -up_px);
+    start.joint_in_image_px[body::kLeftKnee] = start.joint_in_image_px[body::kRightKnee] + cv::Point2f(2, 0);
+    // The premise: farther off its own leg's (vertical) line than knee_max_off_leg x the shank.
+    ASSERT_GT(std::abs(start.joint_in_image_px[body::kLeftKnee].x - start.joint_in_image_px[body::kLeftHip].x),
+              TrackerOptions{}.knee_max_off_leg * BoneLengthsPx()[body::kLeftAnkle]);
     cv::Mat next = texture.Frame(kStep);
     CoverWithNoise(&next, cv::Point(start.joint_in_image_px[body::kLeftKnee] + kStep), 7);
     const auto track = [&](const TrackerOptions& options) {
@@ -638,8 +640,8 @@ TEST(Tracker, ALostKneeOnTheOtherLegGoesBackOntoItsOwn) {
     TrackerOptions without;
     without.knee_max_off_leg = 0;
     const cv::Point2f with_rule = track(TrackerOptions{}), without_rule = track(without);
-    std::printf("lost left knee %.0f px up: x %.1f px off with the rule, %.1f px without\n", up_px,
-                with_rule.x - left_knee.x, without_rule.x - left_knee.x);
+    std::printf("lost left knee: x %.1f px off with the rule, %.1f px without\n", with_rule.x - left_knee.x,
+                without_rule.x - left_knee.x);
     EXPECT_NEAR(with_rule.x, left_knee.x, 2.0f);
     // Without it the bone rule only pulls it part of the way (the thigh bound from the left hip).
     EXPECT_GT(std::abs(without_rule.x - left_knee.x), 4.0f);
@@ -700,6 +702,9 @@ TEST(Tracker, ALostKneeIsNotLeftBelowItsAnkle) {
   with.reacquire_ncc = 1;
   with.max_forward_backward_doubtful_px = 0;
   with.pyramid_levels = 0;  // a coarse level would see past the cover
+  // The knee on the toe is 30 px off its leg's line, so the rule for knees on the other leg would move it
+  // sideways too: this test is about the raise alone.
+  with.knee_max_off_leg = 0;
   TrackerOptions without = with;
   without.knee_min_rise = 0;
   const cv::Point2f raised = track(with), sunk = track(without);
