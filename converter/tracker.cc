@@ -94,8 +94,7 @@ bool TrackerOptions::Check() const {
          arm_upper_arm_cone_deg >= 0 && arm_upper_arm_cone_deg < 180 && min_below_head >= 0 && min_below_head < 1 &&
          (max_below_head == 0 || max_below_head > 1) &&
          other_hand_radius >= 0 && knee_min_rise >= 0 && knee_min_rise < 1 && knee_max_off_leg >= 0 &&
-         thigh_max_width >= 0 &&
-         thigh_max_width < 1 &&
+         thigh_max_width >= 0 && thigh_max_width < 1 &&
          hand_colour_options.Check();
 }
 

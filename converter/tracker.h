@@ -102,8 +102,8 @@ struct TrackerOptions {
   // like area, both reaching within feet_ground x figure height of the sole, and both ankles sit on one of
   // them, the ankle that was lost more recently has followed the other leg (the legs cross in a side view,
   // and both shoes look alike); at a tie in when they were lost, the one under half the other's confidence,
-  // when the other's is at least feet_tie_min_confidence. It moves an ankle's height above the empty blob's sole,
-  // onto its shin's axis (the middle of the sole without a shin in the band), and counts as tracked.
+  // when the other's is at least feet_tie_min_confidence. It moves an ankle's height above the empty blob's
+  // sole, onto its shin's axis (the middle of the sole without a shin in the band), and counts as tracked.
   bool two_feet = true;
   double feet_band = 0.6;
   double feet_ground = 0.12;
