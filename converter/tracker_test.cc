@@ -516,10 +516,11 @@ TEST(Tracker, LostHipsAreRaisedWithTheShouldersTheyFollowed) {
 
 // Unrelated texture (a different noise) over a square around `centre`: LK and the appearance check lose
 // what was there.
-void CoverWithNoise(cv::Mat* image, cv::Point centre, int seed) {
-  cv::Mat cover(21, 21, CV_8U);
+void CoverWithNoise(cv::Mat* image, cv::Point centre, int seed, int half_px = 10) {
+  const int side = 2 * half_px + 1;
+  cv::Mat cover(side, side, CV_8U);
   cv::RNG(seed).fill(cover, cv::RNG::UNIFORM, 0, 256);
-  cover.copyTo((*image)(cv::Rect(centre.x - 10, centre.y - 10, 21, 21)));
+  cover.copyTo((*image)(cv::Rect(centre.x - half_px, centre.y - half_px, side, side)));
 }
 
 // The left ankle has followed the right leg (the legs crossed in a side view) onto its lower shin, and is
@@ -580,6 +581,97 @@ TEST(Tracker, AnAnkleSentToTheEmptyFootSitsOverItsShinNotMidSole) {
   const Pose2D out = tracker.Track(next, mask);
   EXPECT_NEAR(out.joint_in_image_px[body::kLeftAnkle].x, left_ankle.x, 2.0f);
   EXPECT_LT(Distance(out.joint_in_image_px[body::kLeftAnkle], left_ankle), 4.0f);
+}
+
+// The empty foot's shin inclined (its ankle 35 degrees out from under the knee), its sole 24 px ahead: the
+// ankle goes onto the shin's axis, extrapolated down from two rows above the foot. The middle of one row
+// (the upper one) is over 3 px out, and the middle of the sole over 7 px ahead.
+TEST(Tracker, AnAnkleSentToAnInclinedShinSitsOnItsAxisExtrapolated) {
+  const MovingTexture texture;
+  Pose2D truth = RestImagePose(kStep);
+  auto& t = truth.joint_in_image_px;
+  const float shank_px = BoneLengthsPx()[body::kLeftAnkle], tilt = 35 * static_cast<float>(M_PI) / 180;
+  const float outward = t[body::kLeftHip].x > t[body::kRightHip].x ? 1.0f : -1.0f;  // away from the right leg
+  t[body::kLeftAnkle] = t[body::kLeftKnee] + shank_px * cv::Point2f(outward * std::sin(tilt), std::cos(tilt));
+  Pose2D start = RestImagePose({0, 0});
+  start.joint_in_image_px[body::kLeftAnkle] = start.joint_in_image_px[body::kRightAnkle] + cv::Point2f(0, -26);
+  cv::Mat next = texture.Frame(kStep);
+  CoverWithNoise(&next, cv::Point(start.joint_in_image_px[body::kLeftAnkle] + kStep), 5);
+  cv::Mat mask = FigureMask(truth);
+  const cv::Point2f left_ankle = t[body::kLeftAnkle];
+  // Each foot's lowest row (its own: the inclined leg's is higher), and a sole from there reaching ahead.
+  const auto lowest_row = [&](float x) {
+    for (int y = mask.rows - 1; y >= 0; --y) {
+      if (mask.at<uchar>(y, cvRound(x))) return y;
+    }
+    return -1;
+  };
+  for (int ankle : {body::kLeftAnkle, body::kRightAnkle}) {
+    const cv::Point2f a = t[ankle];
+    const int sole = lowest_row(a.x);
+    cv::rectangle(mask, cv::Point(cvRound(a.x) - 6, sole - 6), cv::Point(cvRound(a.x) + 24, sole), 255, cv::FILLED);
+  }
+  // The premises: the middle of the upper row alone, and of the sole, are well off the ankle.
+  const int sole = lowest_row(left_ankle.x);
+  const float ankle_height_px = static_cast<float>(anthropometry::kAnkle * kHeight * kPixelsPerMetre);
+  const auto middle_x = [&](int y) {  // of the left leg's pixels on row y
+    int sum_x = 0, n = 0;
+    for (int x = cvRound(left_ankle.x) - 30; x <= cvRound(left_ankle.x) + 30; ++x) {
+      if (mask.at<uchar>(y, x)) sum_x += x, ++n;
+    }
+    return n > 0 ? static_cast<float>(sum_x) / static_cast<float>(n) : NAN;
+  };
+  ASSERT_GT(std::abs(middle_x(sole - cvRound(3 * ankle_height_px)) - left_ankle.x), 3.0f);
+  ASSERT_GT(std::abs(middle_x(sole) - left_ankle.x), 7.0f);
+  JointTracker tracker(TrackerOptions{}, BoneLengthsPx());
+  tracker.Start(texture.Frame({0, 0}), start, FigureMask(RestImagePose({0, 0})));
+  const Pose2D out = tracker.Track(next, mask);
+  std::printf("ankle on an inclined shin: %.1f px off in x, %.1f px in all\n",
+              out.joint_in_image_px[body::kLeftAnkle].x - left_ankle.x,
+              Distance(out.joint_in_image_px[body::kLeftAnkle], left_ankle));
+  // The lower row's middle alone: 2.3 px off; the upper row's: 5.0 px (each measured by editing the rule).
+  EXPECT_NEAR(out.joint_in_image_px[body::kLeftAnkle].x, left_ankle.x, 1.5f);
+  EXPECT_LT(Distance(out.joint_in_image_px[body::kLeftAnkle], left_ankle), 4.0f);
+}
+
+// Without the shin in the band (here both shins are cut off 2.5 ankle heights above the soles, so the row
+// three ankle heights up is empty), the ankle goes an ankle's height above the middle of the empty foot's
+// lowest row: the fallback. (The soles here are centred under the ankles, so that the bone rule leaves
+// the placement where it is.)
+TEST(Tracker, AnAnkleSentToAFootWithNoShinAboveItGoesOverMidSole) {
+  const MovingTexture texture;
+  const Pose2D truth = RestImagePose(kStep);
+  const auto& t = truth.joint_in_image_px;
+  Pose2D start = RestImagePose({0, 0});
+  start.joint_in_image_px[body::kLeftAnkle] = start.joint_in_image_px[body::kRightAnkle] + cv::Point2f(0, -26);
+  cv::Mat next = texture.Frame(kStep);
+  CoverWithNoise(&next, cv::Point(start.joint_in_image_px[body::kLeftAnkle] + kStep), 5);
+  cv::Mat mask = FigureMask(truth);
+  const int sole = cv::boundingRect(mask).br().y - 1;
+  const float ankle_height_px = static_cast<float>(anthropometry::kAnkle * kHeight * kPixelsPerMetre);
+  for (int ankle : {body::kLeftAnkle, body::kRightAnkle}) {
+    const int x = cvRound(t[ankle].x), cut = sole - cvRound(2.5f * ankle_height_px);
+    cv::rectangle(mask, cv::Point(x - 10, cvRound(t[body::kParents[ankle]].y) + 8), cv::Point(x + 10, cut), 0,
+                  cv::FILLED);
+  }
+  // The premise: the left foot has pixels on its lowest row and none three ankle heights up.
+  float sum_x = 0;
+  int n = 0, above = 0;
+  for (int x = cvRound(t[body::kLeftAnkle].x) - 10; x <= cvRound(t[body::kLeftAnkle].x) + 10; ++x) {
+    if (mask.at<uchar>(sole, x)) sum_x += static_cast<float>(x), ++n;
+    above += mask.at<uchar>(sole - cvRound(3 * ankle_height_px), x) != 0;
+  }
+  ASSERT_GT(n, 0);
+  ASSERT_EQ(above, 0);
+  const cv::Point2f mid_sole(sum_x / static_cast<float>(n), static_cast<float>(sole) - ankle_height_px);
+  JointTracker tracker(TrackerOptions{}, BoneLengthsPx());
+  tracker.Start(texture.Frame({0, 0}), start, FigureMask(RestImagePose({0, 0})));
+  const Pose2D out = tracker.Track(next, mask);
+  // The bone rule then lifts it toward its knee: the figure's round line caps put its sole 6 px low.
+  EXPECT_NEAR(out.joint_in_image_px[body::kLeftAnkle].x, mid_sole.x, 1.0f);
+  EXPECT_LT(Distance(out.joint_in_image_px[body::kLeftAnkle], t[body::kLeftAnkle]), 4.0f);
+  EXPECT_FALSE(tracker.lost()[body::kLeftAnkle]);  // placed: counts as tracked
+  EXPECT_LT(Distance(out.joint_in_image_px[body::kRightAnkle], t[body::kRightAnkle]), 1.5f);  // the other stays
 }
 
 // Both ankles on the right foot, at a tie in when they were lost (both lost in this frame, or neither since
@@ -645,6 +737,68 @@ TEST(Tracker, ALostKneeOnTheOtherLegGoesBackOntoItsOwn) {
     EXPECT_NEAR(with_rule.x, left_knee.x, 2.0f);
     // Without it the bone rule only pulls it part of the way (the thigh bound from the left hip).
     EXPECT_GT(std::abs(without_rule.x - left_knee.x), 4.0f);
+  }
+}
+
+// The left leg inclined (its ankle 20 px out), the lost left knee on the right one: it moves onto the line
+// from its hip to its ankle at its own height, not under the hip. A lost knee already near that line
+// (0.3 of a shank off, under knee_max_off_leg) is left where the other rules put it.
+TEST(Tracker, ALostKneeGoesOntoItsInclinedLegAndOnlyWhenFarOffIt) {
+  const MovingTexture texture;
+  const auto inclined = [](cv::Point2f shift) {
+    Pose2D pose = RestImagePose(shift);
+    auto& p = pose.joint_in_image_px;
+    const float outward = p[body::kLeftHip].x > p[body::kRightHip].x ? 1.0f : -1.0f;
+    p[body::kLeftAnkle].x += outward * 20;
+    p[body::kLeftKnee].x = p[body::kLeftHip].x + (p[body::kLeftAnkle].x - p[body::kLeftHip].x) *
+                                                   (p[body::kLeftKnee].y - p[body::kLeftHip].y) /
+                                                   (p[body::kLeftAnkle].y - p[body::kLeftHip].y);
+    return pose;
+  };
+  const Pose2D first = inclined({0, 0}), truth = inclined(kStep);
+  const float shank_px = BoneLengthsPx()[body::kLeftAnkle];
+  // Tracks one frame with the lost left knee started at `knee_start`; its x, and the x of its hip -> ankle
+  // line at its height.
+  const auto track = [&](cv::Point2f knee_start, const TrackerOptions& options, int cover_half_px = 10) {
+    Pose2D start = first;
+    start.joint_in_image_px[body::kLeftKnee] = knee_start;
+    cv::Mat next = texture.Frame(kStep);
+    CoverWithNoise(&next, cv::Point(knee_start + kStep), 7, cover_half_px);
+    JointTracker tracker(options, BoneLengthsPx());
+    tracker.Start(texture.Frame({0, 0}), start, FigureMask(first));
+    const Pose2D out = tracker.Track(next, FigureMask(truth));
+    EXPECT_TRUE(tracker.lost()[body::kLeftKnee]);  // the premises
+    EXPECT_FALSE(tracker.lost()[body::kLeftAnkle]);
+    EXPECT_FALSE(tracker.lost()[body::kLeftHip]);
+    const auto& p = out.joint_in_image_px;
+    const float line_x = p[body::kLeftHip].x + (p[body::kLeftAnkle].x - p[body::kLeftHip].x) *
+                                                   (p[body::kLeftKnee].y - p[body::kLeftHip].y) /
+                                                   (p[body::kLeftAnkle].y - p[body::kLeftHip].y);
+    return std::pair{p[body::kLeftKnee].x, line_x};
+  };
+  TrackerOptions without;
+  without.knee_max_off_leg = 0;
+  {
+    const cv::Point2f on_the_other_leg = first.joint_in_image_px[body::kRightKnee] + cv::Point2f(2, 0);
+    const auto [with_x, line_x] = track(on_the_other_leg, TrackerOptions{});
+    const float hip_x = truth.joint_in_image_px[body::kLeftHip].x;
+    ASSERT_GT(std::abs(line_x - hip_x), 5.0f);  // the premise: the slope matters
+    EXPECT_NEAR(with_x, line_x, 1.0f);
+    EXPECT_GT(std::abs(track(on_the_other_leg, without).first - line_x), 4.0f);
+  }
+  {
+    const cv::Point2f knee = first.joint_in_image_px[body::kLeftKnee];
+    const float outward = knee.x > first.joint_in_image_px[body::kRightKnee].x ? 1.0f : -1.0f;
+    const cv::Point2f near_its_leg = knee + cv::Point2f(outward * 0.3f * shank_px, 0);
+    // Here the cover must lose the knee: not re-found by appearance, nor kept as a doubtful round trip, nor
+    // seen past by a coarse level (its LK window reaches the uncovered leg).
+    TrackerOptions strict;
+    strict.reacquire_ncc = 1;
+    strict.max_forward_backward_doubtful_px = 0;
+    strict.pyramid_levels = 0;
+    TrackerOptions strict_without = strict;
+    strict_without.knee_max_off_leg = 0;
+    EXPECT_FLOAT_EQ(track(near_its_leg, strict, 16).first, track(near_its_leg, strict_without, 16).first);
   }
 }
 
