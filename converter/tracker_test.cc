@@ -514,8 +514,8 @@ TEST(Tracker, LostHipsAreRaisedWithTheShouldersTheyFollowed) {
   }
 }
 
-// Unrelated texture (a different noise) over a square around `centre`: LK and the appearance check lose
-// what was there.
+// Unrelated texture (a different noise) over a (2 half_px + 1)-px square around `centre`: LK and the
+// appearance check lose what was there.
 void CoverWithNoise(cv::Mat* image, cv::Point centre, int seed, int half_px = 10) {
   const int side = 2 * half_px + 1;
   cv::Mat cover(side, side, CV_8U);
@@ -523,23 +523,35 @@ void CoverWithNoise(cv::Mat* image, cv::Point centre, int seed, int half_px = 10
   cover.copyTo((*image)(cv::Rect(centre.x - half_px, centre.y - half_px, side, side)));
 }
 
+// The ankle's height above the sole in the test figure (the tracker's end length at growth 1).
+const float kAnkleHeightPx = static_cast<float>(anthropometry::kAnkle * kHeight * kPixelsPerMetre);
+
+// x on the line through a and b at height y.
+float XOnLineAt(cv::Point2f a, cv::Point2f b, float y) { return a.x + (b.x - a.x) * (y - a.y) / (b.y - a.y); }
+
+// The left ankle has followed the right leg onto its lower shin, 26 px up (out of the right ankle's LK
+// window, so that the cover hides the left alone), and is covered in the next frame, so that it is lost
+// there while the right ankle is tracked. Starts `tracker` on `first` (with that left ankle) and returns
+// its pose for the next frame, the figure moved by kStep, seen through `next_mask`.
+Pose2D TrackLeftAnkleLostOnTheRightShin(const Pose2D& first, const cv::Mat& next_mask, JointTracker* tracker) {
+  const MovingTexture texture;
+  Pose2D start = first;
+  start.joint_in_image_px[body::kLeftAnkle] = start.joint_in_image_px[body::kRightAnkle] + cv::Point2f(0, -26);
+  cv::Mat next = texture.Frame(kStep);
+  CoverWithNoise(&next, cv::Point(start.joint_in_image_px[body::kLeftAnkle] + kStep), 5);
+  tracker->Start(texture.Frame({0, 0}), start, FigureMask(first));
+  return tracker->Track(next, next_mask);
+}
+
 // The left ankle has followed the right leg (the legs crossed in a side view) onto its lower shin, and is
 // lost there in the next frame while the right ankle is tracked and the silhouette shows two separate
 // feet: it goes to the empty one.
 TEST(Tracker, AnAnkleOnTheOtherLegGoesToTheEmptyFoot) {
-  const MovingTexture texture;
   const Pose2D truth = RestImagePose(kStep);
   const cv::Point2f right_ankle = truth.joint_in_image_px[body::kRightAnkle];
-  Pose2D start = RestImagePose({0, 0});
-  // 26 px up the shin: out of the right ankle's LK window, so that the cover below hides the left alone.
-  start.joint_in_image_px[body::kLeftAnkle] = start.joint_in_image_px[body::kRightAnkle] + cv::Point2f(0, -26);
-  cv::Mat next = texture.Frame(kStep);
-  CoverWithNoise(&next, cv::Point(start.joint_in_image_px[body::kLeftAnkle] + kStep), 5);  // where the left sits
-  const cv::Mat mask = FigureMask(truth);
   const auto track = [&](const TrackerOptions& options) {
     JointTracker tracker(options, BoneLengthsPx());
-    tracker.Start(texture.Frame({0, 0}), start, FigureMask(RestImagePose({0, 0})));
-    const Pose2D out = tracker.Track(next, mask);
+    const Pose2D out = TrackLeftAnkleLostOnTheRightShin(RestImagePose({0, 0}), FigureMask(truth), &tracker);
     EXPECT_LT(Distance(out.joint_in_image_px[body::kRightAnkle], right_ankle), 1.5f);  // the tracked one stays
     return out.joint_in_image_px[body::kLeftAnkle];
   };
@@ -555,12 +567,7 @@ TEST(Tracker, AnAnkleOnTheOtherLegGoesToTheEmptyFoot) {
 // middle of the sole is over 7 px ahead of the ankle. The left ankle, on the right leg and lost, goes onto the
 // empty foot's shin axis.
 TEST(Tracker, AnAnkleSentToTheEmptyFootSitsOverItsShinNotMidSole) {
-  const MovingTexture texture;
   const Pose2D truth = RestImagePose(kStep);
-  Pose2D start = RestImagePose({0, 0});
-  start.joint_in_image_px[body::kLeftAnkle] = start.joint_in_image_px[body::kRightAnkle] + cv::Point2f(0, -26);
-  cv::Mat next = texture.Frame(kStep);
-  CoverWithNoise(&next, cv::Point(start.joint_in_image_px[body::kLeftAnkle] + kStep), 5);
   cv::Mat mask = FigureMask(truth);
   const cv::Rect extent = cv::boundingRect(mask);
   const cv::Point2f left_ankle = truth.joint_in_image_px[body::kLeftAnkle];
@@ -577,28 +584,25 @@ TEST(Tracker, AnAnkleSentToTheEmptyFootSitsOverItsShinNotMidSole) {
   ASSERT_GT(n, 0);
   ASSERT_GT(static_cast<float>(sum_x) / static_cast<float>(n) - left_ankle.x, 7.0f);
   JointTracker tracker(TrackerOptions{}, BoneLengthsPx());
-  tracker.Start(texture.Frame({0, 0}), start, FigureMask(RestImagePose({0, 0})));
-  const Pose2D out = tracker.Track(next, mask);
+  const Pose2D out = TrackLeftAnkleLostOnTheRightShin(RestImagePose({0, 0}), mask, &tracker);
   EXPECT_NEAR(out.joint_in_image_px[body::kLeftAnkle].x, left_ankle.x, 2.0f);
   EXPECT_LT(Distance(out.joint_in_image_px[body::kLeftAnkle], left_ankle), 4.0f);
 }
 
-// The empty foot's shin inclined (its ankle 35 degrees out from under the knee), its sole 24 px ahead: the
-// ankle goes onto the shin's axis, extrapolated down from two rows above the foot. The middle of one row
-// (the upper one) is over 3 px out, and the middle of the sole over 7 px ahead.
+// The empty foot's shank inclined 35 degrees (its ankle out from under the knee), its sole 24 px ahead: the
+// ankle goes onto the shank's axis. The rule takes the middles of the blob's rows two and three ankle
+// heights above its lowest row (14 and 20 px up; in this figure the lower one is in the ankle's round line
+// cap) and extrapolates the line through them down to an ankle's height above that row, which is 6 px below
+// the true ankle (the cap again); the bone rule then pulls the ankle back up the shank toward its knee. So
+// the test asserts the distance from the shank's axis, which that pull does not change.
 TEST(Tracker, AnAnkleSentToAnInclinedShinSitsOnItsAxisExtrapolated) {
-  const MovingTexture texture;
   Pose2D truth = RestImagePose(kStep);
   auto& t = truth.joint_in_image_px;
   const float shank_px = BoneLengthsPx()[body::kLeftAnkle], tilt = 35 * static_cast<float>(M_PI) / 180;
   const float outward = t[body::kLeftHip].x > t[body::kRightHip].x ? 1.0f : -1.0f;  // away from the right leg
   t[body::kLeftAnkle] = t[body::kLeftKnee] + shank_px * cv::Point2f(outward * std::sin(tilt), std::cos(tilt));
-  Pose2D start = RestImagePose({0, 0});
-  start.joint_in_image_px[body::kLeftAnkle] = start.joint_in_image_px[body::kRightAnkle] + cv::Point2f(0, -26);
-  cv::Mat next = texture.Frame(kStep);
-  CoverWithNoise(&next, cv::Point(start.joint_in_image_px[body::kLeftAnkle] + kStep), 5);
   cv::Mat mask = FigureMask(truth);
-  const cv::Point2f left_ankle = t[body::kLeftAnkle];
+  const cv::Point2f knee = t[body::kLeftKnee], left_ankle = t[body::kLeftAnkle];
   // Each foot's lowest row (its own: the inclined leg's is higher), and a sole from there reaching ahead.
   const auto lowest_row = [&](float x) {
     for (int y = mask.rows - 1; y >= 0; --y) {
@@ -611,46 +615,34 @@ TEST(Tracker, AnAnkleSentToAnInclinedShinSitsOnItsAxisExtrapolated) {
     const int sole = lowest_row(a.x);
     cv::rectangle(mask, cv::Point(cvRound(a.x) - 6, sole - 6), cv::Point(cvRound(a.x) + 24, sole), 255, cv::FILLED);
   }
-  // The premises: the middle of the upper row alone, and of the sole, are well off the ankle.
-  const int sole = lowest_row(left_ankle.x);
-  const float ankle_height_px = static_cast<float>(anthropometry::kAnkle * kHeight * kPixelsPerMetre);
-  const auto middle_x = [&](int y) {  // of the left leg's pixels on row y
-    int sum_x = 0, n = 0;
-    for (int x = cvRound(left_ankle.x) - 30; x <= cvRound(left_ankle.x) + 30; ++x) {
-      if (mask.at<uchar>(y, x)) sum_x += x, ++n;
-    }
-    return n > 0 ? static_cast<float>(sum_x) / static_cast<float>(n) : NAN;
-  };
-  ASSERT_GT(std::abs(middle_x(sole - cvRound(3 * ankle_height_px)) - left_ankle.x), 3.0f);
-  ASSERT_GT(std::abs(middle_x(sole) - left_ankle.x), 7.0f);
+  // Distance from the left shank's axis (the knee -> ankle line).
+  const cv::Point2f axis = (left_ankle - knee) / shank_px;
+  const auto off_axis_px = [&](cv::Point2f q) { return std::abs((q - knee).cross(axis)); };
   JointTracker tracker(TrackerOptions{}, BoneLengthsPx());
-  tracker.Start(texture.Frame({0, 0}), start, FigureMask(RestImagePose({0, 0})));
-  const Pose2D out = tracker.Track(next, mask);
-  std::printf("ankle on an inclined shin: %.1f px off in x, %.1f px in all\n",
-              out.joint_in_image_px[body::kLeftAnkle].x - left_ankle.x,
-              Distance(out.joint_in_image_px[body::kLeftAnkle], left_ankle));
-  // The lower row's middle alone: 2.3 px off; the upper row's: 5.0 px (each measured by editing the rule).
-  EXPECT_NEAR(out.joint_in_image_px[body::kLeftAnkle].x, left_ankle.x, 1.5f);
-  EXPECT_LT(Distance(out.joint_in_image_px[body::kLeftAnkle], left_ankle), 4.0f);
+  const Pose2D out = TrackLeftAnkleLostOnTheRightShin(RestImagePose({0, 0}), mask, &tracker);
+  const cv::Point2f placed = out.joint_in_image_px[body::kLeftAnkle];
+  std::printf("ankle on an inclined shin: %.1f px off its axis, %.1f px from the ankle\n", off_axis_px(placed),
+              Distance(placed, left_ankle));
+  // 0.9 px. Measured by editing the rule: the lower row's middle alone ends 4.2 px off the axis, the upper
+  // row's 7.2 px, the middle of the sole 3.5 px.
+  EXPECT_LT(off_axis_px(placed), 2.0f);
+  EXPECT_LT(Distance(placed, left_ankle), 4.0f);
+  EXPECT_FALSE(tracker.lost()[body::kLeftAnkle]);  // placed: counts as tracked
 }
 
-// Without the shin in the band (here both shins are cut off 2.5 ankle heights above the soles, so the row
-// three ankle heights up is empty), the ankle goes an ankle's height above the middle of the empty foot's
-// lowest row: the fallback. (The soles here are centred under the ankles, so that the bone rule leaves
-// the placement where it is.)
-TEST(Tracker, AnAnkleSentToAFootWithNoShinAboveItGoesOverMidSole) {
-  const MovingTexture texture;
+// With too little shin in the band (here both shins are cut off 2.5 ankle heights above the soles, so the
+// blob has no row three ankle heights up), the ankle goes over the middle of the empty foot's lowest row:
+// the fallback. The soles are centred under the ankles, so this checks that the fallback places the ankle
+// (a rule that gave up here would leave it on the other leg), not which x it takes. Nor its height: the
+// bone rule then lifts it toward its knee (the figure's round line caps put the sole 6 px low).
+TEST(Tracker, AnAnkleSentToAFootWithTooLittleShinGoesOverMidSole) {
   const Pose2D truth = RestImagePose(kStep);
   const auto& t = truth.joint_in_image_px;
-  Pose2D start = RestImagePose({0, 0});
-  start.joint_in_image_px[body::kLeftAnkle] = start.joint_in_image_px[body::kRightAnkle] + cv::Point2f(0, -26);
-  cv::Mat next = texture.Frame(kStep);
-  CoverWithNoise(&next, cv::Point(start.joint_in_image_px[body::kLeftAnkle] + kStep), 5);
   cv::Mat mask = FigureMask(truth);
   const int sole = cv::boundingRect(mask).br().y - 1;
-  const float ankle_height_px = static_cast<float>(anthropometry::kAnkle * kHeight * kPixelsPerMetre);
   for (int ankle : {body::kLeftAnkle, body::kRightAnkle}) {
-    const int x = cvRound(t[ankle].x), cut = sole - cvRound(2.5f * ankle_height_px);
+    // From 8 px below the knee (the leg line's round cap) down to the cut, across the 12-px leg.
+    const int x = cvRound(t[ankle].x), cut = sole - cvRound(2.5f * kAnkleHeightPx);
     cv::rectangle(mask, cv::Point(x - 10, cvRound(t[body::kParents[ankle]].y) + 8), cv::Point(x + 10, cut), 0,
                   cv::FILLED);
   }
@@ -659,16 +651,15 @@ TEST(Tracker, AnAnkleSentToAFootWithNoShinAboveItGoesOverMidSole) {
   int n = 0, above = 0;
   for (int x = cvRound(t[body::kLeftAnkle].x) - 10; x <= cvRound(t[body::kLeftAnkle].x) + 10; ++x) {
     if (mask.at<uchar>(sole, x)) sum_x += static_cast<float>(x), ++n;
-    above += mask.at<uchar>(sole - cvRound(3 * ankle_height_px), x) != 0;
+    above += mask.at<uchar>(sole - cvRound(3 * kAnkleHeightPx), x) != 0;
   }
   ASSERT_GT(n, 0);
   ASSERT_EQ(above, 0);
-  const cv::Point2f mid_sole(sum_x / static_cast<float>(n), static_cast<float>(sole) - ankle_height_px);
   JointTracker tracker(TrackerOptions{}, BoneLengthsPx());
-  tracker.Start(texture.Frame({0, 0}), start, FigureMask(RestImagePose({0, 0})));
-  const Pose2D out = tracker.Track(next, mask);
-  // The bone rule then lifts it toward its knee: the figure's round line caps put its sole 6 px low.
-  EXPECT_NEAR(out.joint_in_image_px[body::kLeftAnkle].x, mid_sole.x, 1.0f);
+  const Pose2D out = TrackLeftAnkleLostOnTheRightShin(RestImagePose({0, 0}), mask, &tracker);
+  std::printf("ankle over a foot with too little shin: %.1f px from the ankle\n",
+              Distance(out.joint_in_image_px[body::kLeftAnkle], t[body::kLeftAnkle]));
+  EXPECT_NEAR(out.joint_in_image_px[body::kLeftAnkle].x, sum_x / static_cast<float>(n), 1.0f);
   EXPECT_LT(Distance(out.joint_in_image_px[body::kLeftAnkle], t[body::kLeftAnkle]), 4.0f);
   EXPECT_FALSE(tracker.lost()[body::kLeftAnkle]);  // placed: counts as tracked
   EXPECT_LT(Distance(out.joint_in_image_px[body::kRightAnkle], t[body::kRightAnkle]), 1.5f);  // the other stays
@@ -741,40 +732,48 @@ TEST(Tracker, ALostKneeOnTheOtherLegGoesBackOntoItsOwn) {
 }
 
 // The left leg inclined (its ankle 20 px out), the lost left knee on the right one: it moves onto the line
-// from its hip to its ankle at its own height, not under the hip. A lost knee already near that line
-// (0.3 of a shank off, under knee_max_off_leg) is left where the other rules put it.
+// from its hip to its ankle at its own height, not under the hip. A lost knee nearer that line than
+// knee_max_off_leg x the shank (started 0.3 of a shank off, in a leg widened outward so that the silhouette
+// rule leaves it there; the other rules end it 0.23 off) is left where they put it.
 TEST(Tracker, ALostKneeGoesOntoItsInclinedLegAndOnlyWhenFarOffIt) {
   const MovingTexture texture;
-  const auto inclined = [](cv::Point2f shift) {
+  const float outward = RestImagePose({0, 0}).joint_in_image_px[body::kLeftHip].x >
+                                RestImagePose({0, 0}).joint_in_image_px[body::kRightHip].x
+                            ? 1.0f
+                            : -1.0f;  // image x away from the right leg
+  const auto inclined = [&](cv::Point2f shift) {
     Pose2D pose = RestImagePose(shift);
     auto& p = pose.joint_in_image_px;
-    const float outward = p[body::kLeftHip].x > p[body::kRightHip].x ? 1.0f : -1.0f;
     p[body::kLeftAnkle].x += outward * 20;
-    p[body::kLeftKnee].x = p[body::kLeftHip].x + (p[body::kLeftAnkle].x - p[body::kLeftHip].x) *
-                                                   (p[body::kLeftKnee].y - p[body::kLeftHip].y) /
-                                                   (p[body::kLeftAnkle].y - p[body::kLeftHip].y);
+    p[body::kLeftKnee].x = XOnLineAt(p[body::kLeftHip], p[body::kLeftAnkle], p[body::kLeftKnee].y);
     return pose;
   };
   const Pose2D first = inclined({0, 0}), truth = inclined(kStep);
   const float shank_px = BoneLengthsPx()[body::kLeftAnkle];
+  // The left leg's silhouette widened 16 px outward from its axis (the figure's legs are 6 px each side).
+  const auto mask_of = [&](const Pose2D& pose, bool wide) {
+    cv::Mat mask = FigureMask(pose);
+    const auto& p = pose.joint_in_image_px;
+    const cv::Point2f out(outward * 10, 0);
+    if (wide) cv::line(mask, p[body::kLeftHip] + out, p[body::kLeftAnkle] + out, 255, 12);
+    return mask;
+  };
   // Tracks one frame with the lost left knee started at `knee_start`; its x, and the x of its hip -> ankle
   // line at its height.
-  const auto track = [&](cv::Point2f knee_start, const TrackerOptions& options, int cover_half_px = 10) {
+  const auto track = [&](cv::Point2f knee_start, const TrackerOptions& options, bool wide = false,
+                         int cover_half_px = 10) {
     Pose2D start = first;
     start.joint_in_image_px[body::kLeftKnee] = knee_start;
     cv::Mat next = texture.Frame(kStep);
     CoverWithNoise(&next, cv::Point(knee_start + kStep), 7, cover_half_px);
     JointTracker tracker(options, BoneLengthsPx());
-    tracker.Start(texture.Frame({0, 0}), start, FigureMask(first));
-    const Pose2D out = tracker.Track(next, FigureMask(truth));
+    tracker.Start(texture.Frame({0, 0}), start, mask_of(first, wide));
+    const Pose2D out = tracker.Track(next, mask_of(truth, wide));
     EXPECT_TRUE(tracker.lost()[body::kLeftKnee]);  // the premises
     EXPECT_FALSE(tracker.lost()[body::kLeftAnkle]);
     EXPECT_FALSE(tracker.lost()[body::kLeftHip]);
     const auto& p = out.joint_in_image_px;
-    const float line_x = p[body::kLeftHip].x + (p[body::kLeftAnkle].x - p[body::kLeftHip].x) *
-                                                   (p[body::kLeftKnee].y - p[body::kLeftHip].y) /
-                                                   (p[body::kLeftAnkle].y - p[body::kLeftHip].y);
-    return std::pair{p[body::kLeftKnee].x, line_x};
+    return std::pair{p[body::kLeftKnee].x, XOnLineAt(p[body::kLeftHip], p[body::kLeftAnkle], p[body::kLeftKnee].y)};
   };
   TrackerOptions without;
   without.knee_max_off_leg = 0;
@@ -783,13 +782,13 @@ TEST(Tracker, ALostKneeGoesOntoItsInclinedLegAndOnlyWhenFarOffIt) {
     const auto [with_x, line_x] = track(on_the_other_leg, TrackerOptions{});
     const float hip_x = truth.joint_in_image_px[body::kLeftHip].x;
     ASSERT_GT(std::abs(line_x - hip_x), 5.0f);  // the premise: the slope matters
-    EXPECT_NEAR(with_x, line_x, 1.0f);
+    EXPECT_NEAR(with_x, line_x, 0.25f);  // nothing after the rule moves it (both its bones are within bounds)
     EXPECT_GT(std::abs(track(on_the_other_leg, without).first - line_x), 4.0f);
   }
   {
-    const cv::Point2f knee = first.joint_in_image_px[body::kLeftKnee];
-    const float outward = knee.x > first.joint_in_image_px[body::kRightKnee].x ? 1.0f : -1.0f;
-    const cv::Point2f near_its_leg = knee + cv::Point2f(outward * 0.3f * shank_px, 0);
+    const double threshold = TrackerOptions{}.knee_max_off_leg;
+    const cv::Point2f near_its_leg =
+        first.joint_in_image_px[body::kLeftKnee] + cv::Point2f(outward * 0.6f * static_cast<float>(threshold) * shank_px, 0);
     // Here the cover must lose the knee: not re-found by appearance, nor kept as a doubtful round trip, nor
     // seen past by a coarse level (its LK window reaches the uncovered leg).
     TrackerOptions strict;
@@ -798,7 +797,14 @@ TEST(Tracker, ALostKneeGoesOntoItsInclinedLegAndOnlyWhenFarOffIt) {
     strict.pyramid_levels = 0;
     TrackerOptions strict_without = strict;
     strict_without.knee_max_off_leg = 0;
-    EXPECT_FLOAT_EQ(track(near_its_leg, strict, 16).first, track(near_its_leg, strict_without, 16).first);
+    const auto [without_x, line_x] = track(near_its_leg, strict_without, true, 16);
+    // The premise: it ends well off the line (0.23 of a shank), but under the threshold (the leg is nearly
+    // vertical, so x off is nearly the distance off).
+    const float off_shanks = std::abs(without_x - line_x) / shank_px;
+    std::printf("lost knee near its leg: %.2f of a shank off its line\n", off_shanks);
+    ASSERT_GT(off_shanks, 0.2f);
+    ASSERT_LT(off_shanks, threshold);
+    EXPECT_FLOAT_EQ(track(near_its_leg, strict, true, 16).first, without_x);
   }
 }
 
