@@ -593,8 +593,10 @@ TEST(Tracker, AnAnkleSentToTheEmptyFootSitsOverItsShinNotMidSole) {
 // ankle goes onto the shank's axis. The rule takes the middles of the blob's rows two and three ankle
 // heights above its lowest row (14 and 20 px up; in this figure the lower one is in the ankle's round line
 // cap) and extrapolates the line through them down to an ankle's height above that row, which is 6 px below
-// the true ankle (the cap again); the bone rule then pulls the ankle back up the shank toward its knee. So
-// the test asserts the distance from the shank's axis, which that pull does not change.
+// the true ankle (the cap again). The bone rule then pulls the ankle toward its knee, along the line to it:
+// that keeps its angle off the shank's axis and scales its distance from the axis by about 0.9 (45.2 /
+// 50 px). So the test asserts the distance from the axis; the height, which the bone rule sets, is not
+// checked, and a placement within about 2.5 degrees of the axis would pass.
 TEST(Tracker, AnAnkleSentToAnInclinedShinSitsOnItsAxisExtrapolated) {
   Pose2D truth = RestImagePose(kStep);
   auto& t = truth.joint_in_image_px;
@@ -635,7 +637,7 @@ TEST(Tracker, AnAnkleSentToAnInclinedShinSitsOnItsAxisExtrapolated) {
 // the fallback. The soles are centred under the ankles, so this checks that the fallback places the ankle
 // (a rule that gave up here would leave it on the other leg), not which x it takes. Nor its height: the
 // bone rule then lifts it toward its knee (the figure's round line caps put the sole 6 px low).
-TEST(Tracker, AnAnkleSentToAFootWithTooLittleShinGoesOverMidSole) {
+TEST(Tracker, AnAnkleSentToAFootWithTooLittleShinIsStillPlaced) {
   const Pose2D truth = RestImagePose(kStep);
   const auto& t = truth.joint_in_image_px;
   cv::Mat mask = FigureMask(truth);
@@ -734,7 +736,9 @@ TEST(Tracker, ALostKneeOnTheOtherLegGoesBackOntoItsOwn) {
 // The left leg inclined (its ankle 20 px out), the lost left knee on the right one: it moves onto the line
 // from its hip to its ankle at its own height, not under the hip. A lost knee nearer that line than
 // knee_max_off_leg x the shank (started 0.3 of a shank off, in a leg widened outward so that the silhouette
-// rule leaves it there; the other rules end it 0.23 off) is left where they put it.
+// rule leaves it there, which the rule sees at 0.29 square to the line) is left where the other rules put it
+// (the bone rule's thigh clamp ends it 0.23 off). This pins the threshold between about 0.29 and 0.94 of
+// a shank (the first case's knee), 0.58 to 1.9 x the default.
 TEST(Tracker, ALostKneeGoesOntoItsInclinedLegAndOnlyWhenFarOffIt) {
   const MovingTexture texture;
   const float outward = RestImagePose({0, 0}).joint_in_image_px[body::kLeftHip].x >
@@ -750,7 +754,8 @@ TEST(Tracker, ALostKneeGoesOntoItsInclinedLegAndOnlyWhenFarOffIt) {
   };
   const Pose2D first = inclined({0, 0}), truth = inclined(kStep);
   const float shank_px = BoneLengthsPx()[body::kLeftAnkle];
-  // The left leg's silhouette widened 16 px outward from its axis (the figure's legs are 6 px each side).
+  // The left leg's silhouette widened outward to 16 px from its axis (a 12-px stroke 10 px out; the figure's
+  // legs reach 6 px each side).
   const auto mask_of = [&](const Pose2D& pose, bool wide) {
     cv::Mat mask = FigureMask(pose);
     const auto& p = pose.joint_in_image_px;
@@ -798,8 +803,8 @@ TEST(Tracker, ALostKneeGoesOntoItsInclinedLegAndOnlyWhenFarOffIt) {
     TrackerOptions strict_without = strict;
     strict_without.knee_max_off_leg = 0;
     const auto [without_x, line_x] = track(near_its_leg, strict_without, true, 16);
-    // The premise: it ends well off the line (0.23 of a shank), but under the threshold (the leg is nearly
-    // vertical, so x off is nearly the distance off).
+    // The premise, after the bone rule: it ends well off the line (0.23 of a shank), and under the threshold
+    // (the leg is nearly vertical, so x off is nearly the distance off).
     const float off_shanks = std::abs(without_x - line_x) / shank_px;
     std::printf("lost knee near its leg: %.2f of a shank off its line\n", off_shanks);
     ASSERT_GT(off_shanks, 0.2f);
