@@ -543,6 +543,25 @@ Pose2D TrackLeftAnkleLostOnTheRightShin(const Pose2D& first, const cv::Mat& next
   return tracker->Track(next, next_mask);
 }
 
+// The left knee started at `knee_start` (the rest of `first` as it is) and covered in the next frame, the
+// figure moved by kStep and seen through `next_mask`, so that it is lost there while its hip and ankle are
+// tracked (asserted). Returns the next frame's pose.
+Pose2D TrackLeftKneeLostAt(const Pose2D& first, const cv::Mat& first_mask, cv::Point2f knee_start,
+                           const cv::Mat& next_mask, const TrackerOptions& options, int cover_half_px = 10) {
+  const MovingTexture texture;
+  Pose2D start = first;
+  start.joint_in_image_px[body::kLeftKnee] = knee_start;
+  cv::Mat next = texture.Frame(kStep);
+  CoverWithNoise(&next, cv::Point(knee_start + kStep), 7, cover_half_px);
+  JointTracker tracker(options, BoneLengthsPx());
+  tracker.Start(texture.Frame({0, 0}), start, first_mask);
+  const Pose2D out = tracker.Track(next, next_mask);
+  EXPECT_TRUE(tracker.lost()[body::kLeftKnee]);  // the premises
+  EXPECT_FALSE(tracker.lost()[body::kLeftAnkle]);
+  EXPECT_FALSE(tracker.lost()[body::kLeftHip]);
+  return out;
+}
+
 // The left ankle has followed the right leg (the legs crossed in a side view) onto its lower shin, and is
 // lost there in the next frame while the right ankle is tracked and the silhouette shows two separate
 // feet: it goes to the empty one.
@@ -702,25 +721,16 @@ TEST(Tracker, OfTwoAnklesOnOneFootTheLessConfidentGoesToTheEmptyOne) {
 // The left knee has followed the right leg (the legs crossed in a side view) and is lost there, while its
 // hip and ankle are tracked on their own leg: it moves sideways back onto the line between them.
 TEST(Tracker, ALostKneeOnTheOtherLegGoesBackOntoItsOwn) {
-  const MovingTexture texture;
-  const Pose2D truth = RestImagePose(kStep);
+  const Pose2D first = RestImagePose({0, 0}), truth = RestImagePose(kStep);
   const cv::Point2f left_knee = truth.joint_in_image_px[body::kLeftKnee];
   {
-    Pose2D start = RestImagePose({0, 0});
-    start.joint_in_image_px[body::kLeftKnee] = start.joint_in_image_px[body::kRightKnee] + cv::Point2f(2, 0);
+    const cv::Point2f knee_start = first.joint_in_image_px[body::kRightKnee] + cv::Point2f(2, 0);
     // The premise: farther off its own leg's (vertical) line than knee_max_off_leg x the shank.
-    ASSERT_GT(std::abs(start.joint_in_image_px[body::kLeftKnee].x - start.joint_in_image_px[body::kLeftHip].x),
+    ASSERT_GT(std::abs(knee_start.x - first.joint_in_image_px[body::kLeftHip].x),
               TrackerOptions{}.knee_max_off_leg * BoneLengthsPx()[body::kLeftAnkle]);
-    cv::Mat next = texture.Frame(kStep);
-    CoverWithNoise(&next, cv::Point(start.joint_in_image_px[body::kLeftKnee] + kStep), 7);
     const auto track = [&](const TrackerOptions& options) {
-      JointTracker tracker(options, BoneLengthsPx());
-      tracker.Start(texture.Frame({0, 0}), start, FigureMask(RestImagePose({0, 0})));
-      const Pose2D out = tracker.Track(next, FigureMask(truth));
-      EXPECT_TRUE(tracker.lost()[body::kLeftKnee]);  // the premises
-      EXPECT_FALSE(tracker.lost()[body::kLeftAnkle]);
-      EXPECT_FALSE(tracker.lost()[body::kLeftHip]);
-      return out.joint_in_image_px[body::kLeftKnee];
+      return TrackLeftKneeLostAt(first, FigureMask(first), knee_start, FigureMask(truth), options)
+          .joint_in_image_px[body::kLeftKnee];
     };
     TrackerOptions without;
     without.knee_max_off_leg = 0;
@@ -740,11 +750,9 @@ TEST(Tracker, ALostKneeOnTheOtherLegGoesBackOntoItsOwn) {
 // (the bone rule's thigh clamp ends it 0.23 off). This pins the threshold between about 0.29 and 0.94 of
 // a shank (the first case's knee), 0.58 to 1.9 x the default.
 TEST(Tracker, ALostKneeGoesOntoItsInclinedLegAndOnlyWhenFarOffIt) {
-  const MovingTexture texture;
-  const float outward = RestImagePose({0, 0}).joint_in_image_px[body::kLeftHip].x >
-                                RestImagePose({0, 0}).joint_in_image_px[body::kRightHip].x
-                            ? 1.0f
-                            : -1.0f;  // image x away from the right leg
+  const Pose2D rest_pose = RestImagePose({0, 0});
+  const auto& rest = rest_pose.joint_in_image_px;
+  const float outward = rest[body::kLeftHip].x > rest[body::kRightHip].x ? 1.0f : -1.0f;  // away from the right leg
   const auto inclined = [&](cv::Point2f shift) {
     Pose2D pose = RestImagePose(shift);
     auto& p = pose.joint_in_image_px;
@@ -767,16 +775,8 @@ TEST(Tracker, ALostKneeGoesOntoItsInclinedLegAndOnlyWhenFarOffIt) {
   // line at its height.
   const auto track = [&](cv::Point2f knee_start, const TrackerOptions& options, bool wide = false,
                          int cover_half_px = 10) {
-    Pose2D start = first;
-    start.joint_in_image_px[body::kLeftKnee] = knee_start;
-    cv::Mat next = texture.Frame(kStep);
-    CoverWithNoise(&next, cv::Point(knee_start + kStep), 7, cover_half_px);
-    JointTracker tracker(options, BoneLengthsPx());
-    tracker.Start(texture.Frame({0, 0}), start, mask_of(first, wide));
-    const Pose2D out = tracker.Track(next, mask_of(truth, wide));
-    EXPECT_TRUE(tracker.lost()[body::kLeftKnee]);  // the premises
-    EXPECT_FALSE(tracker.lost()[body::kLeftAnkle]);
-    EXPECT_FALSE(tracker.lost()[body::kLeftHip]);
+    const Pose2D out =
+        TrackLeftKneeLostAt(first, mask_of(first, wide), knee_start, mask_of(truth, wide), options, cover_half_px);
     const auto& p = out.joint_in_image_px;
     return std::pair{p[body::kLeftKnee].x, XOnLineAt(p[body::kLeftHip], p[body::kLeftAnkle], p[body::kLeftKnee].y)};
   };
