@@ -94,7 +94,8 @@ bool TrackerOptions::Check() const {
          arm_upper_arm_cone_deg >= 0 && arm_upper_arm_cone_deg < 180 && min_below_head >= 0 && min_below_head < 1 &&
          (max_below_head == 0 || max_below_head > 1) &&
          other_hand_radius >= 0 && knee_min_rise >= 0 && knee_min_rise < 1 && knee_max_off_leg >= 0 &&
-         thigh_max_width >= 0 && thigh_max_width < 1 &&
+         thigh_max_width >= 0 && thigh_max_width < 1 && turned_torso_ratio >= 0 && turned_torso_ratio <= 1 &&
+         side_on_torso_ratio >= 0 && side_on_torso_ratio < 1 &&
          hand_colour_options.Check();
 }
 
@@ -235,6 +236,33 @@ float TorsoPx(const Pose2D& pose) {
 
 }  // namespace
 
+namespace {
+// The torso's silhouette width in pixels: the narrowest of the mask runs through the shoulder-centre ->
+// hip-centre line at 0.25, 0.35 and 0.45 of the way down (below where a shrug or a raised arm widens the
+// shoulders' row, above the hanging hands), and that run's middle x; 0 if the line is off the mask there.
+float TorsoWidthPx(const cv::Mat& mask, const Pose2D& pose, float* centre_x = nullptr) {
+  if (mask.empty()) return 0;
+  const auto& p = pose.joint_in_image_px;
+  const cv::Point2f top = 0.5f * (p[body::kLeftShoulder] + p[body::kRightShoulder]);
+  const cv::Point2f bottom = 0.5f * (p[body::kLeftHip] + p[body::kRightHip]);
+  float narrowest = 0;
+  for (float f : {0.25f, 0.35f, 0.45f}) {
+    const cv::Point2f q = top + f * (bottom - top);
+    const int y = cvRound(q.y), x0 = cvRound(q.x);
+    if (y < 0 || y >= mask.rows || x0 < 0 || x0 >= mask.cols || mask.at<uchar>(y, x0) == 0) continue;
+    int left = x0, right = x0;
+    while (left > 0 && mask.at<uchar>(y, left - 1) != 0) --left;
+    while (right + 1 < mask.cols && mask.at<uchar>(y, right + 1) != 0) ++right;
+    const float w = static_cast<float>(right - left + 1);
+    if (narrowest == 0 || w < narrowest) {
+      narrowest = w;
+      if (centre_x) *centre_x = 0.5f * static_cast<float>(left + right);
+    }
+  }
+  return narrowest;
+}
+}  // namespace
+
 void JointTracker::FollowGrowth(const Pose2D& pose, const cv::Rect& silhouette) {
   if (options_.growth_window_frames <= 0 || start_torso_px_ <= 0 || start_silhouette_px_ <= 0 ||
       silhouette.empty()) {
@@ -322,6 +350,11 @@ void JointTracker::Start(const cv::Mat& gray, const Pose2D& pose, const cv::Mat&
                   (image_bone_max_px_[body::kHead] <= 0 || neck_below_px <= 2 * image_bone_max_px_[body::kHead]);
   velocity_px_.fill(cv::Point2f(0, 0));
   hip_x_from_thigh_axis_px_.fill(std::nullopt);
+  const auto& q = pose.joint_in_image_px;
+  start_torso_width_px_ = TorsoWidthPx(mask, pose);
+  start_left_from_middle_px_ = {0.5f * (q[body::kLeftShoulder].x - q[body::kRightShoulder].x),
+                                0.5f * (q[body::kLeftHip].x - q[body::kRightHip].x)};
+  start_neck_from_middle_px_ = q[body::kNeck].x - 0.5f * (q[body::kLeftShoulder].x + q[body::kRightShoulder].x);
   lost_.fill(false);
   frames_since_lost_.fill(0);
   StoreTemplates(previous_image_, pose, true);
@@ -809,6 +842,53 @@ void JointTracker::KeepLostHipsOnThighs(const cv::Mat& mask, Pose2D* pose) {
   }
 }
 
+// A torso turning side-on narrows in the image: its shoulders and hips close toward its centre line.
+// Tracked, LK follows that; but on plain cloth the neck, shoulders and hips are lost, and the plates carry
+// them at their frontal width (walk-across turns from facing the camera to walking across it in frames
+// 12-30: its lost shoulders stayed 40 px apart, the truth's 0-12, and the lost neck and hips sat 15-30 px
+// off). The silhouette shows the turn. With the torso's cross-section an ellipse, frontal width W and
+// side-on width k W, its image width at yaw a is W sqrt(cos^2 a + k^2 sin^2 a): the ratio r of the band's
+// width now to its start's (x the growth) gives cos a. Only below turned_torso_ratio, a turn past about
+// 70 degrees: arms against the torso's sides and then away from them, a lean or a crouch narrow the band
+// with no turn (its least ratio on the frontal benchmark clips is 0.64-0.66 on jump and CMU 05_12, 0.70
+// and up on the rest; walk-across side-on is 0.40-0.47). Then a lost shoulder or hip goes to its tracked
+// partner's x plus the start offset between them x cos a, and a lost pair about the band's middle (their
+// own mean measured worse: walk-across 1.58 against 1.39 %, the near shoulder, tracked longest, had
+// drifted forward); a lost neck goes to the shoulders' middle plus its start offset x cos a. x only: the
+// turn does not move them up or down.
+void JointTracker::NarrowTurnedTorso(const cv::Mat& mask, Pose2D* pose) {
+  if (options_.turned_torso_ratio <= 0 || start_torso_width_px_ <= 0) return;
+  float band_centre_x = 0;
+  const float width_px = TorsoWidthPx(mask, *pose, &band_centre_x);
+  if (width_px <= 0) return;
+  const double r = width_px / (start_torso_width_px_ * growth_), k = options_.side_on_torso_ratio;
+  if (r >= options_.turned_torso_ratio) return;
+  const float cos_yaw = static_cast<float>(std::sqrt(std::max(0.0, (r * r - k * k) / (1 - k * k))));
+  auto& p = pose->joint_in_image_px;
+  const auto move_x = [&](int j, float x) {
+    velocity_px_[j].x += x - p[j].x;
+    p[j].x = x;
+    pose->confidence[j] *= options_.corrected_confidence_factor;
+  };
+  constexpr int kPairs[2][2] = {{body::kLeftShoulder, body::kRightShoulder}, {body::kLeftHip, body::kRightHip}};
+  for (int i : {0, 1}) {
+    const int left = kPairs[i][0], right = kPairs[i][1];
+    const float left_from_middle_px = start_left_from_middle_px_[i] * growth_ * cos_yaw;
+    if (lost_[left] && lost_[right]) {
+      move_x(left, band_centre_x + left_from_middle_px);
+      move_x(right, band_centre_x - left_from_middle_px);
+    } else if (lost_[left]) {
+      move_x(left, p[right].x + 2 * left_from_middle_px);
+    } else if (lost_[right]) {
+      move_x(right, p[left].x - 2 * left_from_middle_px);
+    }
+  }
+  if (lost_[body::kNeck]) {
+    move_x(body::kNeck, 0.5f * (p[body::kLeftShoulder].x + p[body::kRightShoulder].x) +
+                            start_neck_from_middle_px_ * growth_ * cos_yaw);
+  }
+}
+
 // A lost torso joint moves with the torso joints that were tracked, not by its own constant velocity: on
 // plain clothing the neck and hips are often lost for long stretches while the shoulders hold, and a
 // velocity guess drifts off (dribble's neck: 40 px over 100 frames).
@@ -959,6 +1039,7 @@ Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask, const cv::M
   if (options_.rigid_torso) FollowTorsoPlates(&pose);
   if (options_.limb_follows_parent) FollowParents(velocity_before, &pose);
   CapShouldersBelowTheHead(&pose);
+  NarrowTurnedTorso(mask, &pose);
   // Silhouette first (the limb-end rays start inside it), then the limb ends, then the bone bounds, and the
   // silhouette again for a joint the bone rule pulled out of it (e.g. into the gap of a bent elbow).
   const auto pull_inside = [&] {

@@ -124,6 +124,14 @@ struct TrackerOptions {
   // if both knees are tracked and at least half a thigh bound below their hips and both thighs are read
   // this frame. 0: off.
   double thigh_max_width = 0.16;
+  // A torso turning side-on narrows. When the silhouette's torso band (the narrowest run across the
+  // shoulder -> hip line at 0.25-0.45 of the way down) is under turned_torso_ratio x its start width (x the
+  // growth), the torso has turned past about 70 degrees: with k = side_on_torso_ratio its side-on width over
+  // its frontal (an ellipse's cross-section), the band's ratio r gives cos(yaw)^2 = (r^2 - k^2) / (1 - k^2).
+  // Lost shoulders, hips and neck are then closed up to their start offsets x cos(yaw), about the tracked
+  // partner or the band's middle (x only). 0: off.
+  double turned_torso_ratio = 0.55;
+  double side_on_torso_ratio = 0.45;
   // A lost wrist is re-seeded a hand length back from the tip of the hand-coloured blob within the arm's
   // reach (hand_colour.h), when the first frame's hands differ from the clothes; the arm-end and extremity
   // rules then leave it alone that frame. It still counts as lost (lost()), but when the colour put it on
@@ -172,6 +180,7 @@ class JointTracker {
   void KeepKneesAboveAnkles(Pose2D* pose);
   void KeepLostHipsOnThighs(const cv::Mat& mask, Pose2D* pose);
   void FollowTorsoPlates(Pose2D* pose);
+  void NarrowTurnedTorso(const cv::Mat& mask, Pose2D* pose);
   void FollowParents(const std::array<cv::Point2f, body::kJointCount>& velocity_before, Pose2D* pose);
   void ApplyBoneLimits(Pose2D* pose);
   void ApplyExtremities(const cv::Mat& mask, Pose2D* pose);
@@ -214,6 +223,11 @@ class JointTracker {
   // [left, right] hip x minus its thigh's axis x at the hip's height, image pixels, learnt while the hip is
   // tracked (KeepLostHipsOnThighs; reset by Start).
   std::array<std::optional<float>, 2> hip_x_from_thigh_axis_px_;
+  // At Start (NarrowTurnedTorso): the torso band's silhouette width, image pixels; the left shoulder's and
+  // left hip's x minus their pair's middle x; the neck's x minus the shoulders' middle x.
+  float start_torso_width_px_ = 0;
+  std::array<float, 2> start_left_from_middle_px_{};
+  float start_neck_from_middle_px_ = 0;
 };
 
 // Abdomen and chest image positions derived from the tracked ones (same rule as the first frame): both on

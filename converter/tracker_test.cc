@@ -1013,6 +1013,132 @@ TEST(Tracker, LostHipsAreNotMovedOntoLegsSideBySide) {
   EXPECT_GE(right, cvRound(p[body::kRightKnee].x));
 }
 
+// The rest figure moving right 1 px a frame under plain cloth over its torso (flat grey from frame 1: the
+// neck, shoulders and hips are lost, and no plate has a tracked joint to follow). pose_at(f) is the truth
+// before the shift; the silhouette is FigureMask's plus a torso box from the shoulders' row to the hips',
+// band_half_px(f) either side of the centre line, wider than what FigureMask draws there. The grey patch
+// and the box move with the figure.
+struct TorsoRun {
+  Pose2D tracked, truth;
+  std::vector<std::array<bool, body::kJointCount>> lost;
+};
+template <typename PoseAt, typename BandHalf>
+TorsoRun TrackTorsoUnderPlainCloth(const TrackerOptions& options, int frames, PoseAt pose_at, BandHalf band_half_px) {
+  const MovingTexture texture;
+  const Pose2D front = RestImagePose({0, 0});
+  const auto& q = front.joint_in_image_px;
+  JointTracker tracker(options, BoneLengthsPx());
+  TorsoRun run;
+  for (int f = 0; f < frames; ++f) {
+    const cv::Point2f shift(static_cast<float>(f), 0);
+    Pose2D truth = pose_at(f);
+    for (auto& point : truth.joint_in_image_px) point += shift;
+    cv::Mat image = texture.Frame(shift), mask = FigureMask(truth);
+    const float centre_x = q[body::kNeck].x + shift.x, half = band_half_px(f);
+    cv::rectangle(mask, cv::Point2f(centre_x - half, q[body::kLeftShoulder].y),
+                  cv::Point2f(centre_x + half, q[body::kLeftHip].y), 255, -1);
+    if (f >= 1) {
+      image(cv::Range(cvRound(q[body::kNeck].y) - 16, cvRound(q[body::kLeftHip].y) + 23), cv::Range::all()).setTo(128);
+    }
+    if (f == 0) {
+      tracker.Start(image, truth, mask);
+      run.tracked = truth;
+    } else {
+      run.tracked = tracker.Track(image, mask);
+    }
+    run.truth = truth;
+    run.lost.push_back(tracker.lost());
+  }
+  return run;
+}
+
+constexpr int kTorsoJoints[] = {body::kNeck, body::kLeftShoulder, body::kRightShoulder, body::kLeftHip, body::kRightHip};
+
+TEST(Tracker, LostTorsoJointsCloseUpAsTheTorsoTurnsSideOn) {
+  // walk-across turns from facing the camera to walking across it: the shoulders and hips close toward the
+  // centre line (x cos yaw), and the torso's silhouette narrows to its side-on width, side_on_torso_ratio x
+  // its frontal (an elliptic cross-section). Here the yaw grows 6 degrees a frame to 84 at frame 14.
+  constexpr int kFrames = 15;
+  const TrackerOptions defaults;
+  const double k = defaults.side_on_torso_ratio;
+  const auto yaw_at = [](int f) { return f * 6.0 * M_PI / 180; };
+  const auto pose_at = [&](int f) {
+    Pose2D pose = RestImagePose({0, 0});
+    auto& p = pose.joint_in_image_px;
+    const float centre_x = p[body::kNeck].x, c = static_cast<float>(std::cos(yaw_at(f)));
+    // Each arm and leg (the root's next two joints) moves with its shoulder or hip.
+    for (int root : {body::kLeftShoulder, body::kRightShoulder, body::kLeftHip, body::kRightHip}) {
+      const float dx = (p[root].x - centre_x) * (c - 1);
+      for (int j = root; j < root + 3; ++j) p[j].x += dx;
+    }
+    return pose;
+  };
+  const float front_half_px = RestImagePose({0, 0}).joint_in_image_px[body::kLeftShoulder].x -
+                              RestImagePose({0, 0}).joint_in_image_px[body::kNeck].x + 6;
+  const auto band_half_px = [&](int f) {
+    const double c = std::cos(yaw_at(f)), s = std::sin(yaw_at(f));
+    return static_cast<float>(front_half_px * std::sqrt(c * c + k * k * s * s));
+  };
+  TrackerOptions with, without;
+  with.thigh_max_width = without.thigh_max_width = 0;  // the thighs' rule would also move the lost hips
+  without.turned_torso_ratio = 0;
+  const TorsoRun turned = TrackTorsoUnderPlainCloth(with, kFrames, pose_at, band_half_px);
+  const TorsoRun frontal = TrackTorsoUnderPlainCloth(without, kFrames, pose_at, band_half_px);
+  for (int f = 2; f < kFrames; ++f) {  // the premise: all five lost
+    for (int j : kTorsoJoints) EXPECT_TRUE(turned.lost[f][j]) << "frame " << f << " " << body::kFileNames[j];
+  }
+  // x only: the rule does not touch y, which lags the shift as a lost joint's decaying velocity does.
+  for (int j : kTorsoJoints) {
+    const float with_px = std::abs(turned.tracked.joint_in_image_px[j].x - turned.truth.joint_in_image_px[j].x);
+    const float without_px = std::abs(frontal.tracked.joint_in_image_px[j].x - frontal.truth.joint_in_image_px[j].x);
+    EXPECT_LT(with_px, 2.5f) << body::kFileNames[j];
+    std::printf("%s: x %.1f px off with the turn rule, %.1f px without\n", std::string(body::kFileNames[j]).c_str(),
+                with_px, without_px);
+  }
+  // Without the rule, the pairs keep most of their frontal width (the silhouette pulls the trailing side's
+  // joints in as the figure moves on, which brings some of them near the truth by chance).
+  // Measured: shoulders 45.1 px apart against 4.7, hips 15.7 against 3.5.
+  struct Pair { int left, right; float min_excess_without_px; };
+  for (const Pair& pair : {Pair{body::kLeftShoulder, body::kRightShoulder, 30}, Pair{body::kLeftHip, body::kRightHip, 10}}) {
+    const int left = pair.left, right = pair.right;
+    const auto width = [&](const Pose2D& pose) { return pose.joint_in_image_px[left].x - pose.joint_in_image_px[right].x; };
+    EXPECT_GT(width(frontal.tracked) - width(frontal.truth), pair.min_excess_without_px) << body::kFileNames[left];
+    EXPECT_NEAR(width(turned.tracked), width(turned.truth), 2.0f) << body::kFileNames[left];
+    std::printf("%s and its pair: %.1f px apart with the rule, %.1f without, %.1f in truth\n",
+                std::string(body::kFileNames[left]).c_str(), width(turned.tracked), width(frontal.tracked), width(turned.truth));
+  }
+}
+
+TEST(Tracker, ArmsLeavingTheTorsosSidesAreNotATurn) {
+  // Frontal all along, but the arms hang against the torso's sides in the first frames (the band 10 px
+  // wider each side) and leave them from frame 2: the band narrows to 0.74 of its start with no turn at all
+  // (byebye and dribble's chest rows do this as an arm moves). The lost shoulders and hips must keep their
+  // width: the rule waits for a band under turned_torso_ratio (0.55) of its start.
+  constexpr int kFrames = 8;
+  const float front_half_px = RestImagePose({0, 0}).joint_in_image_px[body::kLeftShoulder].x -
+                              RestImagePose({0, 0}).joint_in_image_px[body::kNeck].x + 6;
+  const auto pose_at = [](int) { return RestImagePose({0, 0}); };
+  const auto band_half_px = [&](int f) { return front_half_px + (f < 2 ? 10.0f : 0.0f); };
+  TrackerOptions with, without, looser;
+  with.thigh_max_width = without.thigh_max_width = looser.thigh_max_width = 0;
+  without.turned_torso_ratio = 0;
+  looser.turned_torso_ratio = 0.8;
+  const TorsoRun kept = TrackTorsoUnderPlainCloth(with, kFrames, pose_at, band_half_px);
+  const TorsoRun off = TrackTorsoUnderPlainCloth(without, kFrames, pose_at, band_half_px);
+  const TorsoRun fired = TrackTorsoUnderPlainCloth(looser, kFrames, pose_at, band_half_px);
+  for (int j : kTorsoJoints) {
+    EXPECT_TRUE(kept.lost.back()[j]) << body::kFileNames[j];  // the premise: the rule would look at them
+    EXPECT_EQ(kept.tracked.joint_in_image_px[j], off.tracked.joint_in_image_px[j]) << body::kFileNames[j];
+  }
+  // The premise that the threshold is what holds it: at 0.8 the same frames close the shoulders up.
+  const auto shoulders_apart = [](const Pose2D& pose) {
+    return pose.joint_in_image_px[body::kLeftShoulder].x - pose.joint_in_image_px[body::kRightShoulder].x;
+  };
+  EXPECT_LT(shoulders_apart(fired.tracked), shoulders_apart(kept.tracked) - 8);
+  std::printf("shoulders %.1f px apart, %.1f with the threshold at 0.8\n", shoulders_apart(kept.tracked),
+              shoulders_apart(fired.tracked));
+}
+
 TEST(Tracker, DeriveTorsoJointsUsesTheAnthropometricProportions) {
   Pose2D pose = RestImagePose({0, 0});
   const Pose2D truth = pose;
