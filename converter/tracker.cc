@@ -96,6 +96,8 @@ bool TrackerOptions::Check() const {
          other_hand_radius >= 0 && knee_min_rise >= 0 && knee_min_rise < 1 && knee_max_off_leg >= 0 &&
          thigh_max_width >= 0 && thigh_max_width < 1 && turned_torso_ratio >= 0 && turned_torso_ratio <= 1 &&
          side_on_torso_ratio >= 0 && side_on_torso_ratio < 1 &&
+         (turned_torso_ratio == 0 || turned_torso_ratio > side_on_torso_ratio) && min_travel_per_frame >= 0 &&
+         travel_window_frames >= 1 &&
          hand_colour_options.Check();
 }
 
@@ -234,33 +236,38 @@ float TorsoPx(const Pose2D& pose) {
   return Length(p[body::kNeck] - 0.5f * (p[body::kLeftHip] + p[body::kRightHip]));
 }
 
-}  // namespace
+// The horizontal run of mask pixels on row y through x0, walked at most max_reach_px either way: false if
+// (x0, y) is off the mask or outside it.
+bool MaskRunAt(const cv::Mat& mask, int y, int x0, int max_reach_px, int* left, int* right) {
+  if (y < 0 || y >= mask.rows || x0 < 0 || x0 >= mask.cols || mask.at<uchar>(y, x0) == 0) return false;
+  *left = *right = x0;
+  while (*left > 0 && mask.at<uchar>(y, *left - 1) != 0 && x0 - *left < max_reach_px) --*left;
+  while (*right + 1 < mask.cols && mask.at<uchar>(y, *right + 1) != 0 && *right - x0 < max_reach_px) ++*right;
+  return true;
+}
 
-namespace {
 // The torso's silhouette width in pixels: the narrowest of the mask runs through the shoulder-centre ->
 // hip-centre line at 0.25, 0.35 and 0.45 of the way down (below where a shrug or a raised arm widens the
 // shoulders' row, above the hanging hands), and that run's middle x; 0 if the line is off the mask there.
-float TorsoWidthPx(const cv::Mat& mask, const Pose2D& pose, float* centre_x = nullptr) {
+float TorsoWidthPx(const cv::Mat& mask, const Pose2D& pose, float* middle_x_px = nullptr) {
   if (mask.empty()) return 0;
   const auto& p = pose.joint_in_image_px;
   const cv::Point2f top = 0.5f * (p[body::kLeftShoulder] + p[body::kRightShoulder]);
   const cv::Point2f bottom = 0.5f * (p[body::kLeftHip] + p[body::kRightHip]);
-  float narrowest = 0;
+  float narrowest_px = 0;
   for (float f : {0.25f, 0.35f, 0.45f}) {
     const cv::Point2f q = top + f * (bottom - top);
-    const int y = cvRound(q.y), x0 = cvRound(q.x);
-    if (y < 0 || y >= mask.rows || x0 < 0 || x0 >= mask.cols || mask.at<uchar>(y, x0) == 0) continue;
-    int left = x0, right = x0;
-    while (left > 0 && mask.at<uchar>(y, left - 1) != 0) --left;
-    while (right + 1 < mask.cols && mask.at<uchar>(y, right + 1) != 0) ++right;
-    const float w = static_cast<float>(right - left + 1);
-    if (narrowest == 0 || w < narrowest) {
-      narrowest = w;
-      if (centre_x) *centre_x = 0.5f * static_cast<float>(left + right);
+    int left = 0, right = 0;
+    if (!MaskRunAt(mask, cvRound(q.y), cvRound(q.x), mask.cols, &left, &right)) continue;
+    const float width_px = static_cast<float>(right - left + 1);
+    if (narrowest_px == 0 || width_px < narrowest_px) {
+      narrowest_px = width_px;
+      if (middle_x_px) *middle_x_px = 0.5f * static_cast<float>(left + right);
     }
   }
-  return narrowest;
+  return narrowest_px;
 }
+
 }  // namespace
 
 void JointTracker::FollowGrowth(const Pose2D& pose, const cv::Rect& silhouette) {
@@ -352,6 +359,9 @@ void JointTracker::Start(const cv::Mat& gray, const Pose2D& pose, const cv::Mat&
   hip_x_from_thigh_axis_px_.fill(std::nullopt);
   const auto& q = pose.joint_in_image_px;
   start_torso_width_px_ = TorsoWidthPx(mask, pose);
+  side_on_ = false;
+  head_x_history_px_.clear();
+  for (int j = 1; j < kJoints; ++j) start_bone_px_[j] = Length(q[j] - q[kParents[j]]);
   start_left_from_middle_px_ = {0.5f * (q[body::kLeftShoulder].x - q[body::kRightShoulder].x),
                                 0.5f * (q[body::kLeftHip].x - q[body::kRightHip].x)};
   start_neck_from_middle_px_ = q[body::kNeck].x - 0.5f * (q[body::kLeftShoulder].x + q[body::kRightShoulder].x);
@@ -758,6 +768,49 @@ void JointTracker::KeepLostKneesOnTheirLegs(Pose2D* pose) {
   }
 }
 
+// A knee bends forward: flexion swings the shank back, so the knee sits in front of the hip -> ankle line.
+// Seen side-on the bend is in the image plane; seen from the front it is in depth and the knee stays on
+// the line (the rule above). So once the torso band shows the body side-on (NarrowTurnedTorso) and the
+// head has travelled sideways at least min_travel_per_frame x the figure height a frame over the last
+// travel_window_frames (people walk forward, as the lift's travel cost assumes), a lost knee under a
+// tracked or placed ankle goes where the start's thigh and shank image lengths (x the growth) meet, on the
+// side it travels to; on the line at the thigh's share when the leg is longer than both. walk-across's lost
+// knees followed their hips while the legs swung, 25-33 px off in its side-on frames.
+void JointTracker::KeepLostKneesInFront(Pose2D* pose) {
+  auto& p = pose->joint_in_image_px;
+  const size_t window = static_cast<size_t>(std::max(1, options_.travel_window_frames));
+  head_x_history_px_.push_back(p[body::kHead].x);
+  if (head_x_history_px_.size() > window + 1) head_x_history_px_.erase(head_x_history_px_.begin());
+  if (!options_.side_on_knees_forward || !side_on_ || head_x_history_px_.size() <= window ||
+      figure_height_px_ <= 0) {
+    return;
+  }
+  const float travel_px = head_x_history_px_.back() - head_x_history_px_.front();
+  if (std::abs(travel_px) < options_.min_travel_per_frame * static_cast<double>(window) * figure_height_px_) return;
+  const float forward = travel_px > 0 ? 1.0f : -1.0f;
+  for (int ankle : {body::kLeftAnkle, body::kRightAnkle}) {
+    const int knee = kParents[ankle], hip = kParents[knee];
+    if (!lost_[knee] || lost_[ankle]) continue;
+    const float thigh_px = start_bone_px_[knee] * growth_, shank_px = start_bone_px_[ankle] * growth_;
+    const cv::Point2f hip_to_ankle_px = p[ankle] - p[hip];
+    const float leg_px = Length(hip_to_ankle_px);
+    if (leg_px < 1 || thigh_px <= 0 || shank_px <= 0) continue;
+    cv::Point2f knee_px;
+    if (leg_px >= thigh_px + shank_px) {
+      knee_px = p[hip] + hip_to_ankle_px * (thigh_px / (thigh_px + shank_px));
+    } else {  // the two circles' intersection: along the leg, then out of it toward the front
+      const cv::Point2f along = hip_to_ankle_px * (1 / leg_px);
+      const float along_px = (leg_px * leg_px + thigh_px * thigh_px - shank_px * shank_px) / (2 * leg_px);
+      const float out_px = std::sqrt(std::max(0.0f, thigh_px * thigh_px - along_px * along_px));
+      cv::Point2f normal(-along.y, along.x);
+      if (normal.x * forward < 0) normal = -normal;
+      knee_px = p[hip] + along * along_px + normal * out_px;
+    }
+    p[knee] = knee_px;  // a placement, not motion: the velocity is left (see NarrowTurnedTorso)
+    pose->confidence[knee] *= options_.corrected_confidence_factor;
+  }
+}
+
 // A lost knee moves with its lost hip (limb_follows_parent), so when the hips drop into a crouch it can sink
 // below its tracked ankle (jump's landing: 90 px off). In an upright body the knee is above the ankle, so a
 // lost one is raised to knee_min_rise x the shank's bound above it (before the bone and silhouette rules,
@@ -790,10 +843,8 @@ std::optional<float> ThighAxisXAtHip(const cv::Mat& mask, cv::Point2f hip, cv::P
   int n = 0;
   for (float f : {0.2f, 0.35f, 0.5f, 0.65f}) {  // from the knee up
     const int y = cvRound(knee.y + f * (hip.y - knee.y)), x0 = cvRound(knee.x + f * (hip.x - knee.x));
-    if (y < 0 || y >= mask.rows || x0 < 0 || x0 >= mask.cols || mask.at<uchar>(y, x0) == 0) continue;
-    int left = x0, right = x0;
-    while (left > 0 && mask.at<uchar>(y, left - 1) != 0 && x0 - left < max_width_px) --left;
-    while (right + 1 < mask.cols && mask.at<uchar>(y, right + 1) != 0 && right - x0 < max_width_px) ++right;
+    int left = 0, right = 0;
+    if (!MaskRunAt(mask, y, x0, max_width_px, &left, &right)) continue;
     if (right - left + 1 > max_width_px) continue;
     if (std::abs(other_knee.y - other_hip.y) > 1) {
       const float u = (static_cast<float>(y) - other_hip.y) / (other_knee.y - other_hip.y);
@@ -850,24 +901,31 @@ void JointTracker::KeepLostHipsOnThighs(const cv::Mat& mask, Pose2D* pose) {
 // side-on width k W, its image width at yaw a is W sqrt(cos^2 a + k^2 sin^2 a): the ratio r of the band's
 // width now to its start's (x the growth) gives cos a. Only below turned_torso_ratio, a turn past about
 // 70 degrees: arms against the torso's sides and then away from them, a lean or a crouch narrow the band
-// with no turn (its least ratio on the frontal benchmark clips is 0.64-0.66 on jump and CMU 05_12, 0.70
-// and up on the rest; walk-across side-on is 0.40-0.47). Then a lost shoulder or hip goes to its tracked
-// partner's x plus the start offset between them x cos a, and a lost pair about the band's middle (their
-// own mean measured worse: walk-across 1.58 against 1.39 %, the near shoulder, tracked longest, had
-// drifted forward); a lost neck goes to the shoulders' middle plus its start offset x cos a. x only: the
-// turn does not move them up or down.
+// with no turn (its least ratio on the frontal benchmark clips is 0.64-0.67 on CMU 05_12, jump and Pose2Sim
+// cam03, 0.70 and up on the rest; walk-across side-on is 0.40-0.47). Then a lost shoulder or hip goes to
+// its tracked partner's x plus the start offset between them x cos a, and a lost pair about the band's
+// middle, the hips too (a side-on torso leaning forward has its hips behind that middle; their own mean
+// measured worse: walk-across 1.58 against 1.39 %, the near shoulder, tracked longest, had drifted
+// forward); a lost neck goes to the shoulders' middle plus its start offset x cos a. x only: the turn
+// does not move them up or down. KeepLostHipsOnThighs, later, has the last word on a lost hip when both
+// knees are tracked. Limits: the growth is never below 1, so a figure walking away to 1.8 x its start
+// distance would read as turned; and one k for every body and costume.
 void JointTracker::NarrowTurnedTorso(const cv::Mat& mask, Pose2D* pose) {
+  side_on_ = false;
   if (options_.turned_torso_ratio <= 0 || start_torso_width_px_ <= 0) return;
-  float band_centre_x = 0;
-  const float width_px = TorsoWidthPx(mask, *pose, &band_centre_x);
+  float band_middle_x_px = 0;
+  const float width_px = TorsoWidthPx(mask, *pose, &band_middle_x_px);
   if (width_px <= 0) return;
   const double r = width_px / (start_torso_width_px_ * growth_), k = options_.side_on_torso_ratio;
   if (r >= options_.turned_torso_ratio) return;
+  side_on_ = true;
   const float cos_yaw = static_cast<float>(std::sqrt(std::max(0.0, (r * r - k * k) / (1 - k * k))));
   auto& p = pose->joint_in_image_px;
-  const auto move_x = [&](int j, float x) {
-    velocity_px_[j].x += x - p[j].x;
-    p[j].x = x;
+  // A placement, not motion: the velocity is left as it was. Adding the move to it would let a joint coast
+  // on when the rule stops firing (the band near the threshold, an arm swung out) and push lost elbows the
+  // other way through FollowParents (measured: walk-across equal, PA-MPJPE 0.2 mm apart).
+  const auto move_x = [&](int j, float x_px) {
+    p[j].x = x_px;
     pose->confidence[j] *= options_.corrected_confidence_factor;
   };
   constexpr int kPairs[2][2] = {{body::kLeftShoulder, body::kRightShoulder}, {body::kLeftHip, body::kRightHip}};
@@ -875,8 +933,8 @@ void JointTracker::NarrowTurnedTorso(const cv::Mat& mask, Pose2D* pose) {
     const int left = kPairs[i][0], right = kPairs[i][1];
     const float left_from_middle_px = start_left_from_middle_px_[i] * growth_ * cos_yaw;
     if (lost_[left] && lost_[right]) {
-      move_x(left, band_centre_x + left_from_middle_px);
-      move_x(right, band_centre_x - left_from_middle_px);
+      move_x(left, band_middle_x_px + left_from_middle_px);
+      move_x(right, band_middle_x_px - left_from_middle_px);
     } else if (lost_[left]) {
       move_x(left, p[right].x + 2 * left_from_middle_px);
     } else if (lost_[right]) {
@@ -1039,7 +1097,6 @@ Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask, const cv::M
   if (options_.rigid_torso) FollowTorsoPlates(&pose);
   if (options_.limb_follows_parent) FollowParents(velocity_before, &pose);
   CapShouldersBelowTheHead(&pose);
-  NarrowTurnedTorso(mask, &pose);
   // Silhouette first (the limb-end rays start inside it), then the limb ends, then the bone bounds, and the
   // silhouette again for a joint the bone rule pulled out of it (e.g. into the gap of a bent elbow).
   const auto pull_inside = [&] {
@@ -1050,12 +1107,14 @@ Pose2D JointTracker::Track(const cv::Mat& gray, const cv::Mat& mask, const cv::M
     }
   };
   pull_inside();
+  NarrowTurnedTorso(mask, &pose);  // after the pull: a lost torso joint left behind off the mask misses the band
   ApplyHandColour(frame_bgr, mask, &pose);  // first: the arm-end, extremity and bone rules read its flags
   ApplyArmEnds(mask, &pose);
   ApplyFeet(mask, silhouette, &pose);
   ApplyExtremities(mask, &pose);
   KeepKneesAboveAnkles(&pose);
   KeepLostKneesOnTheirLegs(&pose);  // after the raise: the line's x at the knee's final height
+  KeepLostKneesInFront(&pose);
   KeepLostHipsOnThighs(mask, &pose);
   ApplyBoneLimits(&pose);
   pull_inside();

@@ -126,12 +126,20 @@ struct TrackerOptions {
   double thigh_max_width = 0.16;
   // A torso turning side-on narrows. When the silhouette's torso band (the narrowest run across the
   // shoulder -> hip line at 0.25-0.45 of the way down) is under turned_torso_ratio x its start width (x the
-  // growth), the torso has turned past about 70 degrees: with k = side_on_torso_ratio its side-on width over
-  // its frontal (an ellipse's cross-section), the band's ratio r gives cos(yaw)^2 = (r^2 - k^2) / (1 - k^2).
-  // Lost shoulders, hips and neck are then closed up to their start offsets x cos(yaw), about the tracked
-  // partner or the band's middle (x only). 0: off.
+  // growth), the torso has turned past about 70 degrees (side-on): lost shoulders, hips and neck are then
+  // closed up to their start x offsets x cos(yaw), about the tracked partner or the band's middle (x only).
+  // 0: off; else above side_on_torso_ratio.
   double turned_torso_ratio = 0.55;
+  // k, the torso's side-on width over its frontal one (its cross-section an ellipse): a band ratio r gives
+  // cos(yaw)^2 = (r^2 - k^2) / (1 - k^2). [0, 1).
   double side_on_torso_ratio = 0.45;
+  // Side-on (the band above) and travelling sideways (the head's image x over the last travel_window_frames
+  // frames moved at least min_travel_per_frame x the figure height a frame), a lost knee over a tracked or
+  // placed ankle goes where the start frame's thigh and shank image lengths (x the growth) meet, in front
+  // of the hip -> ankle line: toward the travel. false: off.
+  bool side_on_knees_forward = true;
+  double min_travel_per_frame = 0.01;
+  int travel_window_frames = 10;
   // A lost wrist is re-seeded a hand length back from the tip of the hand-coloured blob within the arm's
   // reach (hand_colour.h), when the first frame's hands differ from the clothes; the arm-end and extremity
   // rules then leave it alone that frame. It still counts as lost (lost()), but when the colour put it on
@@ -177,6 +185,7 @@ class JointTracker {
   void KeepShouldersBelowTheHead(Pose2D* pose);
   void CapShouldersBelowTheHead(Pose2D* pose);
   void KeepLostKneesOnTheirLegs(Pose2D* pose);
+  void KeepLostKneesInFront(Pose2D* pose);
   void KeepKneesAboveAnkles(Pose2D* pose);
   void KeepLostHipsOnThighs(const cv::Mat& mask, Pose2D* pose);
   void FollowTorsoPlates(Pose2D* pose);
@@ -228,6 +237,9 @@ class JointTracker {
   float start_torso_width_px_ = 0;
   std::array<float, 2> start_left_from_middle_px_{};
   float start_neck_from_middle_px_ = 0;
+  bool side_on_ = false;  // this Track's torso band is side-on (NarrowTurnedTorso)
+  std::array<float, body::kJointCount> start_bone_px_{};  // joint -> parent image length at Start, pixels
+  std::vector<float> head_x_history_px_;  // the head's x over the last travel_window_frames + 1 Tracks, oldest first
 };
 
 // Abdomen and chest image positions derived from the tracked ones (same rule as the first frame): both on

@@ -1013,33 +1013,40 @@ TEST(Tracker, LostHipsAreNotMovedOntoLegsSideBySide) {
   EXPECT_GE(right, cvRound(p[body::kRightKnee].x));
 }
 
-// The rest figure moving right 1 px a frame under plain cloth over its torso (flat grey from frame 1: the
-// neck, shoulders and hips are lost, and no plate has a tracked joint to follow). pose_at(f) is the truth
-// before the shift; the silhouette is FigureMask's plus a torso box from the shoulders' row to the hips',
-// band_half_px(f) either side of the centre line, wider than what FigureMask draws there. The grey patch
-// and the box move with the figure.
+// The rest figure moving right `step_px` a frame under plain cloth (flat grey across the image from frame 1,
+// by default from above the neck down to the hips' row + 23 px: over the torso and arms, so that the neck,
+// shoulders and hips are lost and no plate has a tracked joint to follow).
+// pose_at(f) is the truth before the shift; the silhouette is FigureMask's plus a torso box from the
+// shoulders' row to the hips', band_half_px(f) either side of the centre line, wider than what FigureMask
+// draws there. The grey patch and the box move with the figure.
 struct TorsoRun {
   Pose2D tracked, truth;
   std::vector<std::array<bool, body::kJointCount>> lost;
 };
+struct PlainCloth {
+  float step_px = 1;
+  float cover_top_y_px = 0, cover_bottom_y_px = 0;  // image rows; 0: the defaults above
+};
 template <typename PoseAt, typename BandHalf>
-TorsoRun TrackTorsoUnderPlainCloth(const TrackerOptions& options, int frames, PoseAt pose_at, BandHalf band_half_px) {
+TorsoRun TrackTorsoUnderPlainCloth(const TrackerOptions& options, int frames, PoseAt pose_at, BandHalf band_half_px,
+                                   PlainCloth cloth = {}) {
   const MovingTexture texture;
   const Pose2D front = RestImagePose({0, 0});
   const auto& q = front.joint_in_image_px;
+  const int cover_top_y_px = cloth.cover_top_y_px > 0 ? cvRound(cloth.cover_top_y_px) : cvRound(q[body::kNeck].y) - 16;
+  const int cover_bottom_y_px = cloth.cover_bottom_y_px > 0 ? cvRound(cloth.cover_bottom_y_px)
+                                                            : cvRound(q[body::kLeftHip].y) + 23;
   JointTracker tracker(options, BoneLengthsPx());
   TorsoRun run;
   for (int f = 0; f < frames; ++f) {
-    const cv::Point2f shift(static_cast<float>(f), 0);
+    const cv::Point2f shift(cloth.step_px * static_cast<float>(f), 0);
     Pose2D truth = pose_at(f);
     for (auto& point : truth.joint_in_image_px) point += shift;
     cv::Mat image = texture.Frame(shift), mask = FigureMask(truth);
-    const float centre_x = q[body::kNeck].x + shift.x, half = band_half_px(f);
-    cv::rectangle(mask, cv::Point2f(centre_x - half, q[body::kLeftShoulder].y),
-                  cv::Point2f(centre_x + half, q[body::kLeftHip].y), 255, -1);
-    if (f >= 1) {
-      image(cv::Range(cvRound(q[body::kNeck].y) - 16, cvRound(q[body::kLeftHip].y) + 23), cv::Range::all()).setTo(128);
-    }
+    const float centre_x_px = q[body::kNeck].x + shift.x, half_px = band_half_px(f);
+    cv::rectangle(mask, cv::Point2f(centre_x_px - half_px, q[body::kLeftShoulder].y),
+                  cv::Point2f(centre_x_px + half_px, q[body::kLeftHip].y), 255, -1);
+    if (f >= 1) image(cv::Range(cover_top_y_px, cover_bottom_y_px), cv::Range::all()).setTo(128);
     if (f == 0) {
       tracker.Start(image, truth, mask);
       run.tracked = truth;
@@ -1054,31 +1061,44 @@ TorsoRun TrackTorsoUnderPlainCloth(const TrackerOptions& options, int frames, Po
 
 constexpr int kTorsoJoints[] = {body::kNeck, body::kLeftShoulder, body::kRightShoulder, body::kLeftHip, body::kRightHip};
 
+// The turn of walk-across: from facing the camera to side-on, the yaw growing 6 degrees a frame (84 at frame
+// 14). The shoulders and hips close toward the centre line (x cos yaw), each arm and leg (the root's next
+// two joints) moving with its shoulder or hip, and the torso's silhouette narrows to its side-on width,
+// side_on_torso_ratio x its frontal (an elliptic cross-section).
+double TurnYawRad(int f) { return f * 6.0 * M_PI / 180; }
+
+void TurnShoulders(int f, Pose2D* pose, bool hips_too = true) {
+  auto& p = pose->joint_in_image_px;
+  const float centre_x_px = p[body::kNeck].x, c = static_cast<float>(std::cos(TurnYawRad(f)));
+  for (int root : {body::kLeftShoulder, body::kRightShoulder, body::kLeftHip, body::kRightHip}) {
+    if (!hips_too && (root == body::kLeftHip || root == body::kRightHip)) continue;
+    const float dx_px = (p[root].x - centre_x_px) * (c - 1);
+    for (int j = root; j < root + 3; ++j) p[j].x += dx_px;
+  }
+}
+
+Pose2D TurnedRestPose(int f) {
+  Pose2D pose = RestImagePose({0, 0});
+  TurnShoulders(f, &pose);
+  return pose;
+}
+
+// Half the torso box's width: 6 px beyond the shoulders when frontal.
+float FrontalBandHalfPx() {
+  const Pose2D rest = RestImagePose({0, 0});
+  return rest.joint_in_image_px[body::kLeftShoulder].x - rest.joint_in_image_px[body::kNeck].x + 6;
+}
+
+float TurnedBandHalfPx(int f) {
+  const double k = TrackerOptions{}.side_on_torso_ratio, c = std::cos(TurnYawRad(f)), s = std::sin(TurnYawRad(f));
+  return static_cast<float>(FrontalBandHalfPx() * std::sqrt(c * c + k * k * s * s));
+}
+
 TEST(Tracker, LostTorsoJointsCloseUpAsTheTorsoTurnsSideOn) {
-  // walk-across turns from facing the camera to walking across it: the shoulders and hips close toward the
-  // centre line (x cos yaw), and the torso's silhouette narrows to its side-on width, side_on_torso_ratio x
-  // its frontal (an elliptic cross-section). Here the yaw grows 6 degrees a frame to 84 at frame 14.
+  // walk-across turns from facing the camera to walking across it (TurnedRestPose).
   constexpr int kFrames = 15;
-  const TrackerOptions defaults;
-  const double k = defaults.side_on_torso_ratio;
-  const auto yaw_at = [](int f) { return f * 6.0 * M_PI / 180; };
-  const auto pose_at = [&](int f) {
-    Pose2D pose = RestImagePose({0, 0});
-    auto& p = pose.joint_in_image_px;
-    const float centre_x = p[body::kNeck].x, c = static_cast<float>(std::cos(yaw_at(f)));
-    // Each arm and leg (the root's next two joints) moves with its shoulder or hip.
-    for (int root : {body::kLeftShoulder, body::kRightShoulder, body::kLeftHip, body::kRightHip}) {
-      const float dx = (p[root].x - centre_x) * (c - 1);
-      for (int j = root; j < root + 3; ++j) p[j].x += dx;
-    }
-    return pose;
-  };
-  const float front_half_px = RestImagePose({0, 0}).joint_in_image_px[body::kLeftShoulder].x -
-                              RestImagePose({0, 0}).joint_in_image_px[body::kNeck].x + 6;
-  const auto band_half_px = [&](int f) {
-    const double c = std::cos(yaw_at(f)), s = std::sin(yaw_at(f));
-    return static_cast<float>(front_half_px * std::sqrt(c * c + k * k * s * s));
-  };
+  const auto pose_at = [](int f) { return TurnedRestPose(f); };
+  const auto band_half_px = [](int f) { return TurnedBandHalfPx(f); };
   TrackerOptions with, without;
   with.thigh_max_width = without.thigh_max_width = 0;  // the thighs' rule would also move the lost hips
   without.turned_torso_ratio = 0;
@@ -1087,7 +1107,7 @@ TEST(Tracker, LostTorsoJointsCloseUpAsTheTorsoTurnsSideOn) {
   for (int f = 2; f < kFrames; ++f) {  // the premise: all five lost
     for (int j : kTorsoJoints) EXPECT_TRUE(turned.lost[f][j]) << "frame " << f << " " << body::kFileNames[j];
   }
-  // x only: the rule does not touch y, which lags the shift as a lost joint's decaying velocity does.
+  // x: the rule moves nothing else (the figure does not move up or down here).
   for (int j : kTorsoJoints) {
     const float with_px = std::abs(turned.tracked.joint_in_image_px[j].x - turned.truth.joint_in_image_px[j].x);
     const float without_px = std::abs(frontal.tracked.joint_in_image_px[j].x - frontal.truth.joint_in_image_px[j].x);
@@ -1095,8 +1115,9 @@ TEST(Tracker, LostTorsoJointsCloseUpAsTheTorsoTurnsSideOn) {
     std::printf("%s: x %.1f px off with the turn rule, %.1f px without\n", std::string(body::kFileNames[j]).c_str(),
                 with_px, without_px);
   }
-  // Without the rule, the pairs keep most of their frontal width (the silhouette pulls the trailing side's
-  // joints in as the figure moves on, which brings some of them near the truth by chance).
+  // Without the rule, the pairs stay far wider than the truth's (the shoulders keep their frontal width;
+  // the silhouette pulls the trailing side's joints in as the figure moves on, which closes the hips by
+  // half and brings some joints near the truth by chance).
   // Measured: shoulders 45.1 px apart against 4.7, hips 15.7 against 3.5.
   struct Pair { int left, right; float min_excess_without_px; };
   for (const Pair& pair : {Pair{body::kLeftShoulder, body::kRightShoulder, 30}, Pair{body::kLeftHip, body::kRightHip, 10}}) {
@@ -1109,16 +1130,71 @@ TEST(Tracker, LostTorsoJointsCloseUpAsTheTorsoTurnsSideOn) {
   }
 }
 
+TEST(Tracker, LostKneesOfASideOnWalkerGoInFrontOfTheirLegs) {
+  // A walker mid-stride, moving right at 3 px a frame (0.017 of the figure's height): each ankle 30 px
+  // behind its hip and 20 px up, so that the leg is shorter than thigh + shank and the knee bends forward,
+  // where the thigh and shank lengths meet in front of the hip -> ankle line (23.5 px off it). The figure
+  // moves with the texture, so the hips and ankles are tracked; plain cloth over the knees' rows loses the
+  // knees. The torso band narrows as in the turn (TurnedBandHalfPx): side-on from frame 12.
+  constexpr int kFrames = 15;
+  const Pose2D rest = RestImagePose({0, 0});
+  const auto& r = rest.joint_in_image_px;
+  Pose2D stride = rest;
+  auto& p = stride.joint_in_image_px;
+  for (int ankle : {body::kLeftAnkle, body::kRightAnkle}) {
+    const int knee = body::kParents[ankle], hip = body::kParents[knee];
+    p[ankle] = r[ankle] + cv::Point2f(r[hip].x - r[ankle].x - 30, -20);
+    const float thigh_px = Distance(r[hip], r[knee]), shank_px = Distance(r[knee], r[ankle]);
+    const cv::Point2f leg = p[ankle] - p[hip];
+    const float leg_px = std::hypot(leg.x, leg.y);
+    const cv::Point2f along = leg * (1 / leg_px), normal(-along.y, along.x);
+    const float along_px = (leg_px * leg_px + thigh_px * thigh_px - shank_px * shank_px) / (2 * leg_px);
+    p[knee] = p[hip] + along * along_px +
+              (normal.x > 0 ? normal : -normal) * std::sqrt(thigh_px * thigh_px - along_px * along_px);
+  }
+  // The shoulders and arms turn as well (the silhouette's torso would not narrow otherwise), the legs keep
+  // their stride under their hips.
+  const auto pose_at = [&](int f) {
+    Pose2D pose = stride;
+    TurnShoulders(f, &pose, /*hips_too=*/false);
+    return pose;
+  };
+  const auto band_half_px = [](int f) { return TurnedBandHalfPx(f); };
+  PlainCloth cloth;
+  cloth.step_px = 3;
+  cloth.cover_top_y_px = p[body::kLeftKnee].y - 14;
+  cloth.cover_bottom_y_px = p[body::kLeftKnee].y + 15;
+  TrackerOptions with, without;
+  without.side_on_knees_forward = false;
+  const TorsoRun walked = TrackTorsoUnderPlainCloth(with, kFrames, pose_at, band_half_px, cloth);
+  const TorsoRun plain = TrackTorsoUnderPlainCloth(without, kFrames, pose_at, band_half_px, cloth);
+  PlainCloth still = cloth;
+  still.step_px = 0;  // side-on, but standing: no travel says which way the knees point
+  const TorsoRun standing = TrackTorsoUnderPlainCloth(with, kFrames, pose_at, band_half_px, still);
+  const TorsoRun standing_off = TrackTorsoUnderPlainCloth(without, kFrames, pose_at, band_half_px, still);
+  for (int knee : {body::kLeftKnee, body::kRightKnee}) {
+    const int ankle = knee + 1;
+    EXPECT_TRUE(walked.lost.back()[knee]) << body::kFileNames[knee];  // the premises
+    EXPECT_FALSE(walked.lost.back()[ankle]) << body::kFileNames[ankle];
+    const float with_px = Distance(walked.tracked.joint_in_image_px[knee], walked.truth.joint_in_image_px[knee]);
+    const float without_px = Distance(plain.tracked.joint_in_image_px[knee], plain.truth.joint_in_image_px[knee]);
+    EXPECT_LT(with_px, 3.0f) << body::kFileNames[knee];
+    EXPECT_GT(without_px, 10.0f) << body::kFileNames[knee];
+    EXPECT_EQ(standing.tracked.joint_in_image_px[knee], standing_off.tracked.joint_in_image_px[knee])
+        << body::kFileNames[knee];
+    std::printf("%s: %.1f px off with the rule, %.1f px without\n", std::string(body::kFileNames[knee]).c_str(),
+                with_px, without_px);
+  }
+}
+
 TEST(Tracker, ArmsLeavingTheTorsosSidesAreNotATurn) {
   // Frontal all along, but the arms hang against the torso's sides in the first frames (the band 10 px
   // wider each side) and leave them from frame 2: the band narrows to 0.74 of its start with no turn at all
   // (byebye and dribble's chest rows do this as an arm moves). The lost shoulders and hips must keep their
   // width: the rule waits for a band under turned_torso_ratio (0.55) of its start.
   constexpr int kFrames = 8;
-  const float front_half_px = RestImagePose({0, 0}).joint_in_image_px[body::kLeftShoulder].x -
-                              RestImagePose({0, 0}).joint_in_image_px[body::kNeck].x + 6;
   const auto pose_at = [](int) { return RestImagePose({0, 0}); };
-  const auto band_half_px = [&](int f) { return front_half_px + (f < 2 ? 10.0f : 0.0f); };
+  const auto band_half_px = [](int f) { return FrontalBandHalfPx() + (f < 2 ? 10.0f : 0.0f); };
   TrackerOptions with, without, looser;
   with.thigh_max_width = without.thigh_max_width = looser.thigh_max_width = 0;
   without.turned_torso_ratio = 0;
