@@ -3,8 +3,10 @@
 // Each bound is the level measured when the test was written plus a stated margin, so a change that makes
 // the tracker or the depth recovery clearly worse fails here before it shows in the report. When a
 // change makes a clip better, lower its bound (and update the measured value in the comment).
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
@@ -27,13 +29,21 @@ struct Bounds {
   double pa_mpjpe_mm;
 };
 
+// What a test changes: the body-model take before it is rendered, and the conversion's options.
+struct ClipEdits {
+  std::function<void(Take*)> take;
+  std::function<void(VideoConvertOptions*)> convert;
+};
+
 // Renders the sample mocap with `synth` as a lossless PNG sequence plus its plate, converts it with the
 // plate and --facing front, and scores the pipeline's own 2D and 3D joints.
-Expected<EvalReport> RenderConvertScore(const SynthOptions& synth, const std::filesystem::path& folder) {
+Expected<EvalReport> RenderConvertScore(const SynthOptions& synth, const std::filesystem::path& folder,
+                                        const ClipEdits& edits = {}) {
   Expected<Take> mocap = ImportFile(SampleMocap(), ImportOptions{});
   if (!mocap) return std::unexpected(mocap.error());
   Expected<Take> take = MakeSynthTake(*mocap, synth);
   if (!take) return std::unexpected(take.error());
+  if (edits.take) edits.take(&*take);
   const SynthRenderer renderer(synth, MakeRoomBackground(synth));
   SynthTruth truth = MakeSynthTruthHeader(synth, renderer.camera());
   const std::string plate = (folder / "plate.png").string();
@@ -51,6 +61,7 @@ Expected<EvalReport> RenderConvertScore(const SynthOptions& synth, const std::fi
   options.facing = "front";
   options.background_path = plate;
   options.subject_height_m = synth.subject_height_m;
+  if (edits.convert) edits.convert(&options);
   VideoConvertReport report;
   Expected<Take> converted = ConvertVideo(options, &report);
   if (!converted) return std::unexpected(converted.error());
@@ -66,10 +77,10 @@ Expected<EvalReport> RenderConvertScore(const SynthOptions& synth, const std::fi
   return Evaluate(truth, result);
 }
 
-void ExpectWithin(const SynthOptions& synth, const Bounds& bounds) {
+void ExpectWithin(const SynthOptions& synth, const Bounds& bounds, const ClipEdits& edits = {}) {
   if (!std::filesystem::exists(SampleMocap())) GTEST_SKIP() << "samples/cmu_05_01.bvh absent";
   vid2rig::testing::ScratchFolder folder;
-  Expected<EvalReport> scores = RenderConvertScore(synth, folder.path());
+  Expected<EvalReport> scores = RenderConvertScore(synth, folder.path(), edits);
   ASSERT_TRUE(scores) << scores.error().message;
   ASSERT_TRUE(scores->has_2d && scores->has_3d);
   EXPECT_EQ(scores->frames_result, scores->frames_truth);
@@ -111,6 +122,33 @@ TEST(AccuracyRegression, PerspectiveYawedWalkWithRaisedArms) {
   // session, with the elbow pull and the two-bound placement; before, 1.70 %, 3.95 %, 74.5 mm); with the
   // T-pose snap 3.06 %, 10.80 %, 114.9 mm.
   ExpectWithin(synth, {.err2d_mean_pct = 2.0, .err2d_p95_pct = 4.7, .pa_mpjpe_mm = 86});
+}
+
+// The take turned about the vertical through the start's abdomen (x = z = 0) by a yaw of 0 until frame
+// `from`, growing evenly to `turn_deg` over `frames` frames and held there. The sample walks toward the
+// camera, so 90 degrees has it turn and walk across the image, as the shared clip walk-across does.
+void TurnTake(int from, int frames, double turn_deg, Take* take) {
+  Animation& a = take->animation;
+  const int joints = take->skeleton.JointCount();
+  for (int f = 0; f < a.frame_count; ++f) {
+    const double share = std::clamp(static_cast<double>(f - from) / frames, 0.0, 1.0);
+    const glm::quat yaw = glm::angleAxis(static_cast<float>(share * turn_deg * M_PI / 180), glm::vec3(0, 1, 0));
+    a.root_translations_m[f] = yaw * a.root_translations_m[f];
+    a.local_rotations[static_cast<size_t>(f) * joints] = yaw * a.local_rotations[static_cast<size_t>(f) * joints];
+  }
+}
+
+TEST(AccuracyRegression, TurnsAndWalksAcross) {
+  // The side-on path end to end: the walk turns over frames 18-33 and crosses the image.
+  SynthOptions synth = SmallClip(75);
+  synth.width_px = 960;
+  synth.seed = 5;
+  // Measured: 2D mean 1.61 %, p95 4.38 %, PA-MPJPE 120.0 mm (first frame 1.93 %, MPJPE 191.9 mm). This
+  // costume is textured, so LK keeps the neck and shoulders and the turn rule has little to do; the
+  // ankles go to the other foot in the second half (50-87 px off), and the side-on knee rule, which
+  // trusts them, then costs a little: with both side-on rules off, 1.58 %, 4.22 %, 118.3 mm.
+  ExpectWithin(synth, {.err2d_mean_pct = 1.95, .err2d_p95_pct = 5.3, .pa_mpjpe_mm = 144},
+               {.take = [](Take* take) { TurnTake(18, 15, 90, take); }});
 }
 
 }  // namespace

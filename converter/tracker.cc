@@ -96,7 +96,7 @@ bool TrackerOptions::Check() const {
          other_hand_radius >= 0 && knee_min_rise >= 0 && knee_min_rise < 1 && knee_max_off_leg >= 0 &&
          thigh_max_width >= 0 && thigh_max_width < 1 && turned_torso_ratio >= 0 && turned_torso_ratio <= 1 &&
          side_on_torso_ratio >= 0 && side_on_torso_ratio < 1 &&
-         (turned_torso_ratio == 0 || turned_torso_ratio > side_on_torso_ratio) && min_travel_per_frame >= 0 &&
+         (turned_torso_ratio == 0 || turned_torso_ratio > side_on_torso_ratio) && min_travel_per_frame > 0 &&
          travel_window_frames >= 1 &&
          hand_colour_options.Check();
 }
@@ -237,7 +237,7 @@ float TorsoPx(const Pose2D& pose) {
 }
 
 // The horizontal run of mask pixels on row y through x0, walked at most max_reach_px either way: false if
-// (x0, y) is off the mask or outside it.
+// (x0, y) is off the mask or outside the image.
 bool MaskRunAt(const cv::Mat& mask, int y, int x0, int max_reach_px, int* left, int* right) {
   if (y < 0 || y >= mask.rows || x0 < 0 || x0 >= mask.cols || mask.at<uchar>(y, x0) == 0) return false;
   *left = *right = x0;
@@ -772,13 +772,14 @@ void JointTracker::KeepLostKneesOnTheirLegs(Pose2D* pose) {
 // Seen side-on the bend is in the image plane; seen from the front it is in depth and the knee stays on
 // the line (the rule above). So once the torso band shows the body side-on (NarrowTurnedTorso) and the
 // head has travelled sideways at least min_travel_per_frame x the figure height a frame over the last
-// travel_window_frames (people walk forward, as the lift's travel cost assumes), a lost knee under a
-// tracked or placed ankle goes where the start's thigh and shank image lengths (x the growth) meet, on the
-// side it travels to; on the line at the thigh's share when the leg is longer than both. walk-across's lost
-// knees followed their hips while the legs swung, 25-33 px off in its side-on frames.
+// travel_window_frames (people walk forward, as the lift's travel cost assumes), a lost knee over a
+// tracked or placed ankle, the leg hanging, goes where the start's thigh and shank image lengths (x the
+// growth) meet, on the side it travels to; on the line at the thigh's share when the leg is longer than
+// both. It replaces what the two rules above did. walk-across's lost knees followed their hips while the
+// legs swung, 25-33 px off in its side-on frames.
 void JointTracker::KeepLostKneesInFront(Pose2D* pose) {
   auto& p = pose->joint_in_image_px;
-  const size_t window = static_cast<size_t>(std::max(1, options_.travel_window_frames));
+  const size_t window = static_cast<size_t>(options_.travel_window_frames);
   head_x_history_px_.push_back(p[body::kHead].x);
   if (head_x_history_px_.size() > window + 1) head_x_history_px_.erase(head_x_history_px_.begin());
   if (!options_.side_on_knees_forward || !side_on_ || head_x_history_px_.size() <= window ||
@@ -786,15 +787,20 @@ void JointTracker::KeepLostKneesInFront(Pose2D* pose) {
     return;
   }
   const float travel_px = head_x_history_px_.back() - head_x_history_px_.front();
-  if (std::abs(travel_px) < options_.min_travel_per_frame * static_cast<double>(window) * figure_height_px_) return;
+  if (travel_px == 0 ||
+      std::abs(travel_px) < options_.min_travel_per_frame * static_cast<double>(window) * figure_height_px_) {
+    return;
+  }
   const float forward = travel_px > 0 ? 1.0f : -1.0f;
+  constexpr float kMinHangCos = 0.5f;  // the leg within 60 degrees of straight down, as in the rule above
   for (int ankle : {body::kLeftAnkle, body::kRightAnkle}) {
     const int knee = kParents[ankle], hip = kParents[knee];
     if (!lost_[knee] || lost_[ankle]) continue;
     const float thigh_px = start_bone_px_[knee] * growth_, shank_px = start_bone_px_[ankle] * growth_;
     const cv::Point2f hip_to_ankle_px = p[ankle] - p[hip];
     const float leg_px = Length(hip_to_ankle_px);
-    if (leg_px < 1 || thigh_px <= 0 || shank_px <= 0) continue;
+    // A leg across the image (a kick, lying down) has no front side to tell by x.
+    if (leg_px < 1 || hip_to_ankle_px.y <= kMinHangCos * leg_px || thigh_px <= 0 || shank_px <= 0) continue;
     cv::Point2f knee_px;
     if (leg_px >= thigh_px + shank_px) {
       knee_px = p[hip] + hip_to_ankle_px * (thigh_px / (thigh_px + shank_px));
@@ -806,7 +812,7 @@ void JointTracker::KeepLostKneesInFront(Pose2D* pose) {
       if (normal.x * forward < 0) normal = -normal;
       knee_px = p[hip] + along * along_px + normal * out_px;
     }
-    p[knee] = knee_px;  // a placement, not motion: the velocity is left (see NarrowTurnedTorso)
+    p[knee] = knee_px;  // a placement, not motion: the velocity is left (see NarrowTurnedTorso; 0.5 mm apart)
     pose->confidence[knee] *= options_.corrected_confidence_factor;
   }
 }
@@ -904,12 +910,15 @@ void JointTracker::KeepLostHipsOnThighs(const cv::Mat& mask, Pose2D* pose) {
 // with no turn (its least ratio on the frontal benchmark clips is 0.64-0.67 on CMU 05_12, jump and Pose2Sim
 // cam03, 0.70 and up on the rest; walk-across side-on is 0.40-0.47). Then a lost shoulder or hip goes to
 // its tracked partner's x plus the start offset between them x cos a, and a lost pair about the band's
-// middle, the hips too (a side-on torso leaning forward has its hips behind that middle; their own mean
-// measured worse: walk-across 1.58 against 1.39 %, the near shoulder, tracked longest, had drifted
-// forward); a lost neck goes to the shoulders' middle plus its start offset x cos a. x only: the turn
-// does not move them up or down. KeepLostHipsOnThighs, later, has the last word on a lost hip when both
-// knees are tracked. Limits: the growth is never below 1, so a figure walking away to 1.8 x its start
-// distance would read as turned; and one k for every body and costume.
+// middle (their own mean measured worse: walk-across 1.58 against 1.39 %, the near shoulder, tracked
+// longest, had drifted forward); the hips about that middle too, a simplification (a side-on torso
+// leaning forward has its hips behind its chest); a lost neck goes to the shoulders' middle plus its start
+// offset x cos a. x only: the turn does not move them up or down. It runs after the first silhouette
+// pull, so that a lost joint left behind off the mask does not miss the band; the joints it moves are
+// inside the band, and only the last pull checks them again. KeepLostHipsOnThighs, later, has the last
+// word on a lost hip when both knees are tracked. Limits: the growth is never below 1, so a figure
+// walking away to 1.8 x its start distance would read as turned; one k for every body and costume; and a
+// clip that starts side-on never reads as turned.
 void JointTracker::NarrowTurnedTorso(const cv::Mat& mask, Pose2D* pose) {
   side_on_ = false;
   if (options_.turned_torso_ratio <= 0 || start_torso_width_px_ <= 0) return;
@@ -923,7 +932,8 @@ void JointTracker::NarrowTurnedTorso(const cv::Mat& mask, Pose2D* pose) {
   auto& p = pose->joint_in_image_px;
   // A placement, not motion: the velocity is left as it was. Adding the move to it would let a joint coast
   // on when the rule stops firing (the band near the threshold, an arm swung out) and push lost elbows the
-  // other way through FollowParents (measured: walk-across equal, PA-MPJPE 0.2 mm apart).
+  // other way through FollowParents (measured with the knee rule below: walk-across's 2D the same,
+  // PA-MPJPE 0.4 mm apart).
   const auto move_x = [&](int j, float x_px) {
     p[j].x = x_px;
     pose->confidence[j] *= options_.corrected_confidence_factor;

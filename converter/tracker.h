@@ -133,13 +133,15 @@ struct TrackerOptions {
   // k, the torso's side-on width over its frontal one (its cross-section an ellipse): a band ratio r gives
   // cos(yaw)^2 = (r^2 - k^2) / (1 - k^2). [0, 1).
   double side_on_torso_ratio = 0.45;
-  // Side-on (the band above) and travelling sideways (the head's image x over the last travel_window_frames
-  // frames moved at least min_travel_per_frame x the figure height a frame), a lost knee over a tracked or
-  // placed ankle goes where the start frame's thigh and shank image lengths (x the growth) meet, in front
-  // of the hip -> ankle line: toward the travel. false: off.
+  // Side-on (the band above; so only with turned_torso_ratio > 0) and travelling sideways (the head's image
+  // x over the last travel_window_frames frames moved at least min_travel_per_frame x the figure height a
+  // frame: figure heights per frame, so it depends on the frame rate; 0.01 is 0.5 m/s at 30 fps for a
+  // 1.75 m subject), a lost knee over a tracked or placed ankle, the leg hanging, goes where the start
+  // frame's thigh and shank image lengths (x the growth) meet, in front of the hip -> ankle line: toward
+  // the travel. false: off.
   bool side_on_knees_forward = true;
-  double min_travel_per_frame = 0.01;
-  int travel_window_frames = 10;
+  double min_travel_per_frame = 0.01;  // > 0
+  int travel_window_frames = 10;       // >= 1
   // A lost wrist is re-seeded a hand length back from the tip of the hand-coloured blob within the arm's
   // reach (hand_colour.h), when the first frame's hands differ from the clothes; the arm-end and extremity
   // rules then leave it alone that frame. It still counts as lost (lost()), but when the colour put it on

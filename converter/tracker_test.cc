@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -1025,7 +1026,7 @@ struct TorsoRun {
 };
 struct PlainCloth {
   float step_px = 1;
-  float cover_top_y_px = 0, cover_bottom_y_px = 0;  // image rows; 0: the defaults above
+  std::optional<float> cover_top_y_px, cover_bottom_y_px;  // image rows; unset: the defaults above
 };
 template <typename PoseAt, typename BandHalf>
 TorsoRun TrackTorsoUnderPlainCloth(const TrackerOptions& options, int frames, PoseAt pose_at, BandHalf band_half_px,
@@ -1033,9 +1034,8 @@ TorsoRun TrackTorsoUnderPlainCloth(const TrackerOptions& options, int frames, Po
   const MovingTexture texture;
   const Pose2D front = RestImagePose({0, 0});
   const auto& q = front.joint_in_image_px;
-  const int cover_top_y_px = cloth.cover_top_y_px > 0 ? cvRound(cloth.cover_top_y_px) : cvRound(q[body::kNeck].y) - 16;
-  const int cover_bottom_y_px = cloth.cover_bottom_y_px > 0 ? cvRound(cloth.cover_bottom_y_px)
-                                                            : cvRound(q[body::kLeftHip].y) + 23;
+  const int cover_top_y_px = cvRound(cloth.cover_top_y_px.value_or(q[body::kNeck].y - 16));
+  const int cover_bottom_y_px = cvRound(cloth.cover_bottom_y_px.value_or(q[body::kLeftHip].y + 23));
   JointTracker tracker(options, BoneLengthsPx());
   TorsoRun run;
   for (int f = 0; f < frames; ++f) {
@@ -1107,7 +1107,7 @@ TEST(Tracker, LostTorsoJointsCloseUpAsTheTorsoTurnsSideOn) {
   for (int f = 2; f < kFrames; ++f) {  // the premise: all five lost
     for (int j : kTorsoJoints) EXPECT_TRUE(turned.lost[f][j]) << "frame " << f << " " << body::kFileNames[j];
   }
-  // x: the rule moves nothing else (the figure does not move up or down here).
+  // In x, which is all the rule moves (the figure does not move up or down here).
   for (int j : kTorsoJoints) {
     const float with_px = std::abs(turned.tracked.joint_in_image_px[j].x - turned.truth.joint_in_image_px[j].x);
     const float without_px = std::abs(frontal.tracked.joint_in_image_px[j].x - frontal.truth.joint_in_image_px[j].x);
@@ -1160,30 +1160,53 @@ TEST(Tracker, LostKneesOfASideOnWalkerGoInFrontOfTheirLegs) {
     return pose;
   };
   const auto band_half_px = [](int f) { return TurnedBandHalfPx(f); };
+  // The premises of the figure: each knee is a thigh from its hip and a shank from its ankle, and the leg
+  // is shorter than both (else the knee would be on the line).
+  for (int knee : {body::kLeftKnee, body::kRightKnee}) {
+    const int hip = body::kParents[knee], ankle = knee + 1;
+    EXPECT_NEAR(Distance(p[hip], p[knee]), Distance(r[hip], r[knee]), 0.01f) << body::kFileNames[knee];
+    EXPECT_NEAR(Distance(p[knee], p[ankle]), Distance(r[knee], r[ankle]), 0.01f) << body::kFileNames[knee];
+    EXPECT_LT(Distance(p[hip], p[ankle]), Distance(r[hip], r[ankle]) - 10) << body::kFileNames[knee];
+  }
   PlainCloth cloth;
-  cloth.step_px = 3;
+  cloth.step_px = 3;  // 30 px over the window, against 0.01 x 175 x 10 = 17.5
   cloth.cover_top_y_px = p[body::kLeftKnee].y - 14;
   cloth.cover_bottom_y_px = p[body::kLeftKnee].y + 15;
-  TrackerOptions with, without;
+  TrackerOptions with;
+  with.min_travel_per_frame = 0.01;
+  with.travel_window_frames = 10;  // full from frame 11; the band is side-on from frame 12
+  TrackerOptions without = with;
   without.side_on_knees_forward = false;
-  const TorsoRun walked = TrackTorsoUnderPlainCloth(with, kFrames, pose_at, band_half_px, cloth);
-  const TorsoRun plain = TrackTorsoUnderPlainCloth(without, kFrames, pose_at, band_half_px, cloth);
+  const auto frontal_band_half_px = [](int) { return FrontalBandHalfPx(); };
+  struct Case {
+    const char* name;
+    PlainCloth cloth;
+    bool side_on;
+  };
   PlainCloth still = cloth;
   still.step_px = 0;  // side-on, but standing: no travel says which way the knees point
-  const TorsoRun standing = TrackTorsoUnderPlainCloth(with, kFrames, pose_at, band_half_px, still);
-  const TorsoRun standing_off = TrackTorsoUnderPlainCloth(without, kFrames, pose_at, band_half_px, still);
-  for (int knee : {body::kLeftKnee, body::kRightKnee}) {
-    const int ankle = knee + 1;
-    EXPECT_TRUE(walked.lost.back()[knee]) << body::kFileNames[knee];  // the premises
-    EXPECT_FALSE(walked.lost.back()[ankle]) << body::kFileNames[ankle];
-    const float with_px = Distance(walked.tracked.joint_in_image_px[knee], walked.truth.joint_in_image_px[knee]);
-    const float without_px = Distance(plain.tracked.joint_in_image_px[knee], plain.truth.joint_in_image_px[knee]);
-    EXPECT_LT(with_px, 3.0f) << body::kFileNames[knee];
-    EXPECT_GT(without_px, 10.0f) << body::kFileNames[knee];
-    EXPECT_EQ(standing.tracked.joint_in_image_px[knee], standing_off.tracked.joint_in_image_px[knee])
-        << body::kFileNames[knee];
-    std::printf("%s: %.1f px off with the rule, %.1f px without\n", std::string(body::kFileNames[knee]).c_str(),
-                with_px, without_px);
+  for (const Case& c : {Case{"walking side-on", cloth, true}, Case{"standing side-on", still, true},
+                        Case{"walking frontal", cloth, false}}) {
+    SCOPED_TRACE(c.name);
+    const TorsoRun run = c.side_on ? TrackTorsoUnderPlainCloth(with, kFrames, pose_at, band_half_px, c.cloth)
+                                   : TrackTorsoUnderPlainCloth(with, kFrames, pose_at, frontal_band_half_px, c.cloth);
+    const TorsoRun off = c.side_on ? TrackTorsoUnderPlainCloth(without, kFrames, pose_at, band_half_px, c.cloth)
+                                   : TrackTorsoUnderPlainCloth(without, kFrames, pose_at, frontal_band_half_px, c.cloth);
+    for (int knee : {body::kLeftKnee, body::kRightKnee}) {
+      const int ankle = knee + 1, hip = body::kParents[knee];
+      EXPECT_TRUE(run.lost.back()[knee]) << body::kFileNames[knee];  // the premises: the rule looks at it
+      EXPECT_FALSE(run.lost.back()[ankle] || run.lost.back()[hip]) << body::kFileNames[knee];
+      const float with_px = Distance(run.tracked.joint_in_image_px[knee], run.truth.joint_in_image_px[knee]);
+      const float without_px = Distance(off.tracked.joint_in_image_px[knee], off.truth.joint_in_image_px[knee]);
+      if (c.side_on && c.cloth.step_px > 0) {
+        EXPECT_LT(with_px, 3.0f) << body::kFileNames[knee];
+        EXPECT_GT(without_px, 10.0f) << body::kFileNames[knee];
+      } else {  // no travel, or not side-on: left alone
+        EXPECT_EQ(run.tracked.joint_in_image_px[knee], off.tracked.joint_in_image_px[knee]) << body::kFileNames[knee];
+      }
+      std::printf("%s, %s: %.1f px off with the rule, %.1f px without\n", c.name,
+                  std::string(body::kFileNames[knee]).c_str(), with_px, without_px);
+    }
   }
 }
 
