@@ -3,6 +3,7 @@
 // Each bound is the level measured when the test was written plus a stated margin, so a change that makes
 // the tracker or the depth recovery clearly worse fails here before it shows in the report. When a
 // change makes a clip better, lower its bound (and update the measured value in the comment).
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -29,10 +30,9 @@ struct Bounds {
   double pa_mpjpe_mm;
 };
 
-// What a test changes: the body-model take before it is rendered, and the conversion's options.
+// What a test changes: the body-model take before it is rendered.
 struct ClipEdits {
   std::function<void(Take*)> take;
-  std::function<void(VideoConvertOptions*)> convert;
 };
 
 // Renders the sample mocap with `synth` as a lossless PNG sequence plus its plate, converts it with the
@@ -61,7 +61,6 @@ Expected<EvalReport> RenderConvertScore(const SynthOptions& synth, const std::fi
   options.facing = "front";
   options.background_path = plate;
   options.subject_height_m = synth.subject_height_m;
-  if (edits.convert) edits.convert(&options);
   VideoConvertReport report;
   Expected<Take> converted = ConvertVideo(options, &report);
   if (!converted) return std::unexpected(converted.error());
@@ -124,31 +123,38 @@ TEST(AccuracyRegression, PerspectiveYawedWalkWithRaisedArms) {
   ExpectWithin(synth, {.err2d_mean_pct = 2.0, .err2d_p95_pct = 4.7, .pa_mpjpe_mm = 86});
 }
 
-// The take turned about the vertical through the start's abdomen (x = z = 0) by a yaw of 0 until frame
-// `from`, growing evenly to `turn_deg` over `frames` frames and held there. The sample walks toward the
-// camera, so 90 degrees has it turn and walk across the image, as the shared clip walk-across does.
+// The take turning about the vertical by a yaw of 0 until frame `from`, growing evenly to `turn_deg` over
+// `frames` frames and held there: each frame's step of the root (and the root's orientation) is turned by
+// that frame's yaw, so the feet do not skate as they would if the whole path were swung about one point.
+// The sample walks toward the camera, so 90 degrees has it turn and walk across the image, as the shared
+// clip walk-across does.
 void TurnTake(int from, int frames, double turn_deg, Take* take) {
   Animation& a = take->animation;
   const int joints = take->skeleton.JointCount();
+  glm::vec3 previous_m = a.root_translations_m.empty() ? glm::vec3(0) : a.root_translations_m[0];
   for (int f = 0; f < a.frame_count; ++f) {
     const double share = std::clamp(static_cast<double>(f - from) / frames, 0.0, 1.0);
     const glm::quat yaw = glm::angleAxis(static_cast<float>(share * turn_deg * M_PI / 180), glm::vec3(0, 1, 0));
-    a.root_translations_m[f] = yaw * a.root_translations_m[f];
-    a.local_rotations[static_cast<size_t>(f) * joints] = yaw * a.local_rotations[static_cast<size_t>(f) * joints];
+    const glm::vec3 step_m = a.root_translations_m[f] - previous_m;
+    previous_m = a.root_translations_m[f];
+    a.root_translations_m[f] = (f == 0 ? previous_m : a.root_translations_m[f - 1]) + yaw * step_m;
+    glm::quat& root = a.local_rotations[static_cast<size_t>(f) * joints];
+    root = glm::normalize(yaw * root);
   }
 }
 
 TEST(AccuracyRegression, TurnsAndWalksAcross) {
-  // The side-on path end to end: the walk turns over frames 18-33 and crosses the image.
+  // A turning walker end to end: the walk turns over 15 frames from its first step and crosses the image.
   SynthOptions synth = SmallClip(75);
   synth.width_px = 960;
   synth.seed = 5;
-  // Measured: 2D mean 1.61 %, p95 4.38 %, PA-MPJPE 120.0 mm (first frame 1.93 %, MPJPE 191.9 mm). This
-  // costume is textured, so LK keeps the neck and shoulders and the turn rule has little to do; the
-  // ankles go to the other foot in the second half (50-87 px off), and the side-on knee rule, which
-  // trusts them, then costs a little: with both side-on rules off, 1.58 %, 4.22 %, 118.3 mm.
-  ExpectWithin(synth, {.err2d_mean_pct = 1.95, .err2d_p95_pct = 5.3, .pa_mpjpe_mm = 144},
-               {.take = [](Take* take) { TurnTake(18, 15, 90, take); }});
+  const int walk_from = synth.hold_frames + synth.blend_frames;
+  // Measured: 2D mean 1.49 %, p95 3.78 %, PA-MPJPE 120.5 mm (first frame 1.93 %, MPJPE 178.6 mm). The
+  // side-on rules barely touch it: its costume is textured, and LK keeps the neck, shoulders and knees
+  // that walk-across's plain clothes lose (without the knee rule the same; without both, PA-MPJPE
+  // 120.3 mm). So this bounds the whole path, not those rules (the tracker's unit tests do).
+  ExpectWithin(synth, {.err2d_mean_pct = 1.8, .err2d_p95_pct = 4.55, .pa_mpjpe_mm = 145},
+               {.take = [&](Take* take) { TurnTake(walk_from, 15, 90, take); }});
 }
 
 }  // namespace

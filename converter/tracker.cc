@@ -740,6 +740,10 @@ void JointTracker::CapShouldersBelowTheHead(Pose2D* pose) {
   }
 }
 
+// The knee rules below read a leg as hanging when hip -> ankle is within 60 degrees of straight down in the
+// image (its y over its length above this).
+constexpr float kMinHangCos = 0.5f;
+
 // A lost knee well off the line from its hip to its (tracked or placed) ankle has followed the other leg:
 // seen from the side the legs cross at every step, and walk-across ran with both knees on one leg for half
 // its strides, 40-60 px off. The true knee is near that line in the image: within 0.17 of its shank's image
@@ -754,7 +758,6 @@ void JointTracker::CapShouldersBelowTheHead(Pose2D* pose) {
 void JointTracker::KeepLostKneesOnTheirLegs(Pose2D* pose) {
   if (options_.knee_max_off_leg <= 0) return;
   auto& p = pose->joint_in_image_px;
-  constexpr float kMinHangCos = 0.5f;  // the leg within 60 degrees of straight down in the image
   for (int ankle : {body::kLeftAnkle, body::kRightAnkle}) {
     const int knee = kParents[ankle], hip = kParents[knee];
     const float shank_max_px = image_bone_max_px_[ankle];
@@ -792,7 +795,6 @@ void JointTracker::KeepLostKneesInFront(Pose2D* pose) {
     return;
   }
   const float forward = travel_px > 0 ? 1.0f : -1.0f;
-  constexpr float kMinHangCos = 0.5f;  // the leg within 60 degrees of straight down, as in the rule above
   for (int ankle : {body::kLeftAnkle, body::kRightAnkle}) {
     const int knee = kParents[ankle], hip = kParents[knee];
     if (!lost_[knee] || lost_[ankle]) continue;

@@ -1159,7 +1159,6 @@ TEST(Tracker, LostKneesOfASideOnWalkerGoInFrontOfTheirLegs) {
     TurnShoulders(f, &pose, /*hips_too=*/false);
     return pose;
   };
-  const auto band_half_px = [](int f) { return TurnedBandHalfPx(f); };
   // The premises of the figure: each knee is a thigh from its hip and a shank from its ankle, and the leg
   // is shorter than both (else the knee would be on the line).
   for (int knee : {body::kLeftKnee, body::kRightKnee}) {
@@ -1168,8 +1167,7 @@ TEST(Tracker, LostKneesOfASideOnWalkerGoInFrontOfTheirLegs) {
     EXPECT_NEAR(Distance(p[knee], p[ankle]), Distance(r[knee], r[ankle]), 0.01f) << body::kFileNames[knee];
     EXPECT_LT(Distance(p[hip], p[ankle]), Distance(r[hip], r[ankle]) - 10) << body::kFileNames[knee];
   }
-  PlainCloth cloth;
-  cloth.step_px = 3;  // 30 px over the window, against 0.01 x 175 x 10 = 17.5
+  PlainCloth cloth;  // over the knees' rows; each case below sets its step
   cloth.cover_top_y_px = p[body::kLeftKnee].y - 14;
   cloth.cover_bottom_y_px = p[body::kLeftKnee].y + 15;
   TrackerOptions with;
@@ -1177,31 +1175,31 @@ TEST(Tracker, LostKneesOfASideOnWalkerGoInFrontOfTheirLegs) {
   with.travel_window_frames = 10;  // full from frame 11; the band is side-on from frame 12
   TrackerOptions without = with;
   without.side_on_knees_forward = false;
-  const auto frontal_band_half_px = [](int) { return FrontalBandHalfPx(); };
   struct Case {
     const char* name;
-    PlainCloth cloth;
+    float step_px;
     bool side_on;
+    bool moved;  // what the rule should do
   };
-  PlainCloth still = cloth;
-  still.step_px = 0;  // side-on, but standing: no travel says which way the knees point
-  for (const Case& c : {Case{"walking side-on", cloth, true}, Case{"standing side-on", still, true},
-                        Case{"walking frontal", cloth, false}}) {
+  // Slow: 1 px a frame is 10 px over the window, under its 17.5.
+  for (const Case& c : {Case{"walking side-on", 3, true, true}, Case{"standing side-on", 0, true, false},
+                        Case{"slow side-on", 1, true, false}, Case{"walking frontal", 3, false, false}}) {
     SCOPED_TRACE(c.name);
-    const TorsoRun run = c.side_on ? TrackTorsoUnderPlainCloth(with, kFrames, pose_at, band_half_px, c.cloth)
-                                   : TrackTorsoUnderPlainCloth(with, kFrames, pose_at, frontal_band_half_px, c.cloth);
-    const TorsoRun off = c.side_on ? TrackTorsoUnderPlainCloth(without, kFrames, pose_at, band_half_px, c.cloth)
-                                   : TrackTorsoUnderPlainCloth(without, kFrames, pose_at, frontal_band_half_px, c.cloth);
+    PlainCloth this_cloth = cloth;
+    this_cloth.step_px = c.step_px;
+    const auto band = [&](int f) { return c.side_on ? TurnedBandHalfPx(f) : FrontalBandHalfPx(); };
+    const TorsoRun run = TrackTorsoUnderPlainCloth(with, kFrames, pose_at, band, this_cloth);
+    const TorsoRun off = TrackTorsoUnderPlainCloth(without, kFrames, pose_at, band, this_cloth);
     for (int knee : {body::kLeftKnee, body::kRightKnee}) {
       const int ankle = knee + 1, hip = body::kParents[knee];
       EXPECT_TRUE(run.lost.back()[knee]) << body::kFileNames[knee];  // the premises: the rule looks at it
       EXPECT_FALSE(run.lost.back()[ankle] || run.lost.back()[hip]) << body::kFileNames[knee];
       const float with_px = Distance(run.tracked.joint_in_image_px[knee], run.truth.joint_in_image_px[knee]);
       const float without_px = Distance(off.tracked.joint_in_image_px[knee], off.truth.joint_in_image_px[knee]);
-      if (c.side_on && c.cloth.step_px > 0) {
+      if (c.moved) {
         EXPECT_LT(with_px, 3.0f) << body::kFileNames[knee];
         EXPECT_GT(without_px, 10.0f) << body::kFileNames[knee];
-      } else {  // no travel, or not side-on: left alone
+      } else {
         EXPECT_EQ(run.tracked.joint_in_image_px[knee], off.tracked.joint_in_image_px[knee]) << body::kFileNames[knee];
       }
       std::printf("%s, %s: %.1f px off with the rule, %.1f px without\n", c.name,
