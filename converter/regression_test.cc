@@ -125,7 +125,8 @@ TEST(AccuracyRegression, PerspectiveYawedWalkWithRaisedArms) {
 
 // The take turning about the vertical by a yaw of 0 until frame `from`, growing evenly to `turn_deg` over
 // `frames` frames and held there: each frame's step of the root (and the root's orientation) is turned by
-// that frame's yaw, so the feet do not skate as they would if the whole path were swung about one point.
+// that frame's yaw, so the feet skate far less than if the whole path were swung about one point (the root
+// still turns about itself, up to 6 degrees a frame, so a planted foot swings a little).
 // The sample walks toward the camera, so 90 degrees has it turn and walk across the image, as the shared
 // clip walk-across does.
 void TurnTake(int from, int frames, double turn_deg, Take* take) {

@@ -740,8 +740,8 @@ void JointTracker::CapShouldersBelowTheHead(Pose2D* pose) {
   }
 }
 
-// The knee rules below read a leg as hanging when hip -> ankle is within 60 degrees of straight down in the
-// image (its y over its length above this).
+// The two hip -> ankle line knee rules below read a leg as hanging when hip -> ankle is within 60 degrees
+// of straight down in the image (its y over its length above this).
 constexpr float kMinHangCos = 0.5f;
 
 // A lost knee well off the line from its hip to its (tracked or placed) ankle has followed the other leg:
@@ -777,9 +777,9 @@ void JointTracker::KeepLostKneesOnTheirLegs(Pose2D* pose) {
 // head has travelled sideways at least min_travel_per_frame x the figure height a frame over the last
 // travel_window_frames (people walk forward, as the lift's travel cost assumes), a lost knee over a
 // tracked or placed ankle, the leg hanging, goes where the start's thigh and shank image lengths (x the
-// growth) meet, on the side it travels to; on the line at the thigh's share when the leg is longer than
-// both. It replaces what the two rules above did. walk-across's lost knees followed their hips while the
-// legs swung, 25-33 px off in its side-on frames.
+// growth) meet, on the side it travels to (the other side when tracking backward in time); on the line at
+// the thigh's share when the leg is at least thigh + shank long. It replaces what the two rules above did.
+// walk-across's lost knees followed their hips while the legs swung, 25-33 px off in its side-on frames.
 void JointTracker::KeepLostKneesInFront(Pose2D* pose) {
   auto& p = pose->joint_in_image_px;
   const size_t window = static_cast<size_t>(options_.travel_window_frames);
@@ -794,7 +794,7 @@ void JointTracker::KeepLostKneesInFront(Pose2D* pose) {
       std::abs(travel_px) < options_.min_travel_per_frame * static_cast<double>(window) * figure_height_px_) {
     return;
   }
-  const float forward = travel_px > 0 ? 1.0f : -1.0f;
+  const float forward = (travel_px > 0) != options_.backward_in_time ? 1.0f : -1.0f;
   for (int ankle : {body::kLeftAnkle, body::kRightAnkle}) {
     const int knee = kParents[ankle], hip = kParents[knee];
     if (!lost_[knee] || lost_[ankle]) continue;
@@ -814,7 +814,9 @@ void JointTracker::KeepLostKneesInFront(Pose2D* pose) {
       if (normal.x * forward < 0) normal = -normal;
       knee_px = p[hip] + along * along_px + normal * out_px;
     }
-    p[knee] = knee_px;  // a placement, not motion: the velocity is left (see NarrowTurnedTorso; 0.5 mm apart)
+    // A placement, not motion: the velocity is left, as NarrowTurnedTorso does (adding the move to the
+    // knee's velocity measured PA-MPJPE 0.5 mm apart on walk-across, a run of its own).
+    p[knee] = knee_px;
     pose->confidence[knee] *= options_.corrected_confidence_factor;
   }
 }

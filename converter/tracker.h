@@ -126,7 +126,8 @@ struct TrackerOptions {
   double thigh_max_width = 0.16;
   // A torso turning side-on narrows. When the silhouette's torso band (the narrowest run across the
   // shoulder -> hip line at 0.25-0.45 of the way down) is under turned_torso_ratio x its start width (x the
-  // growth), the torso has turned past about 70 degrees (side-on): lost shoulders, hips and neck are then
+  // growth), the torso has turned past about 70 degrees at the default k (side-on; in general
+  // acos(sqrt((t^2 - k^2) / (1 - k^2)))): lost shoulders, hips and neck are then
   // closed up to their start x offsets x cos(yaw), about the tracked partner or the band's middle (x only).
   // 0: off; else above side_on_torso_ratio.
   double turned_torso_ratio = 0.55;
@@ -138,10 +139,15 @@ struct TrackerOptions {
   // frame: figure heights per frame, so it depends on the frame rate; 0.01 is 0.5 m/s at 30 fps for a
   // 1.75 m subject), a lost knee over a tracked or placed ankle, the leg hanging, goes where the start
   // frame's thigh and shank image lengths (x the growth) meet, in front of the hip -> ankle line: toward
-  // the travel. false: off.
+  // the travel; confidence x corrected_confidence_factor.
+  // false: off (min_travel_per_frame must stay > 0 either way). The travel is in image x, so a camera
+  // panning with the walker shows none.
   bool side_on_knees_forward = true;
   double min_travel_per_frame = 0.01;  // > 0
   int travel_window_frames = 10;       // >= 1
+  // The tracker runs backward in time (the pipeline's pass before its first usable frame): the head's
+  // travel in the image is then the walk reversed, so the front is the other way.
+  bool backward_in_time = false;
   // A lost wrist is re-seeded a hand length back from the tip of the hand-coloured blob within the arm's
   // reach (hand_colour.h), when the first frame's hands differ from the clothes; the arm-end and extremity
   // rules then leave it alone that frame. It still counts as lost (lost()), but when the colour put it on

@@ -1160,7 +1160,7 @@ TEST(Tracker, LostKneesOfASideOnWalkerGoInFrontOfTheirLegs) {
     return pose;
   };
   // The premises of the figure: each knee is a thigh from its hip and a shank from its ankle, and the leg
-  // is shorter than both (else the knee would be on the line).
+  // is more than 10 px shorter than thigh + shank (else the knee would be on the line).
   for (int knee : {body::kLeftKnee, body::kRightKnee}) {
     const int hip = body::kParents[knee], ankle = knee + 1;
     EXPECT_NEAR(Distance(p[hip], p[knee]), Distance(r[hip], r[knee]), 0.01f) << body::kFileNames[knee];
@@ -1179,17 +1179,21 @@ TEST(Tracker, LostKneesOfASideOnWalkerGoInFrontOfTheirLegs) {
     const char* name;
     float step_px;
     bool side_on;
-    bool moved;  // what the rule should do
+    bool backward_in_time;  // the tracker told so: the walker faces right but moves left in the image
+    bool moved;             // what the rule should do
   };
   // Slow: 1 px a frame is 10 px over the window, under its 17.5.
-  for (const Case& c : {Case{"walking side-on", 3, true, true}, Case{"standing side-on", 0, true, false},
-                        Case{"slow side-on", 1, true, false}, Case{"walking frontal", 3, false, false}}) {
+  for (const Case& c : {Case{"walking side-on", 3, true, false, true}, Case{"standing side-on", 0, true, false, false},
+                        Case{"slow side-on", 1, true, false, false}, Case{"walking frontal", 3, false, false, false},
+                        Case{"side-on, tracked backward in time", -3, true, true, true}}) {
     SCOPED_TRACE(c.name);
     PlainCloth this_cloth = cloth;
     this_cloth.step_px = c.step_px;
     const auto band = [&](int f) { return c.side_on ? TurnedBandHalfPx(f) : FrontalBandHalfPx(); };
-    const TorsoRun run = TrackTorsoUnderPlainCloth(with, kFrames, pose_at, band, this_cloth);
-    const TorsoRun off = TrackTorsoUnderPlainCloth(without, kFrames, pose_at, band, this_cloth);
+    TrackerOptions this_with = with, this_without = without;
+    this_with.backward_in_time = this_without.backward_in_time = c.backward_in_time;
+    const TorsoRun run = TrackTorsoUnderPlainCloth(this_with, kFrames, pose_at, band, this_cloth);
+    const TorsoRun off = TrackTorsoUnderPlainCloth(this_without, kFrames, pose_at, band, this_cloth);
     for (int knee : {body::kLeftKnee, body::kRightKnee}) {
       const int ankle = knee + 1, hip = body::kParents[knee];
       EXPECT_TRUE(run.lost.back()[knee]) << body::kFileNames[knee];  // the premises: the rule looks at it
@@ -1212,7 +1216,8 @@ TEST(Tracker, ArmsLeavingTheTorsosSidesAreNotATurn) {
   // Frontal all along, but the arms hang against the torso's sides in the first frames (the band 10 px
   // wider each side) and leave them from frame 2: the band narrows to 0.74 of its start with no turn at all
   // (byebye and dribble's chest rows do this as an arm moves). The lost shoulders and hips must keep their
-  // width: the rule waits for a band under turned_torso_ratio (0.55) of its start.
+  // width: the rule waits for a band under turned_torso_ratio (0.55) of its start. (The rest pose is a
+  // T-pose: the torso box 10 px wider each side in frames 0-1 stands in for the arms.)
   constexpr int kFrames = 8;
   const auto pose_at = [](int) { return RestImagePose({0, 0}); };
   const auto band_half_px = [](int f) { return FrontalBandHalfPx() + (f < 2 ? 10.0f : 0.0f); };

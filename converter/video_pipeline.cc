@@ -257,7 +257,9 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
   }
   // Backward in time from the first frame, so every video frame has joints.
   if (!before.empty()) {
-    JointTracker backward(options.tracker, ImageBoneLimits(first_pose, pixels_per_metre, options.subject_height_m),
+    TrackerOptions backward_options = options.tracker;
+    backward_options.backward_in_time = true;
+    JointTracker backward(backward_options, ImageBoneLimits(first_pose, pixels_per_metre, options.subject_height_m),
                           pixels_per_metre * options.subject_height_m);
     backward.Start(first_gray, first_pose, first_mask, first_bgr);
     for (int index = static_cast<int>(before.size()) - 1; index >= 0; --index) {
