@@ -19,22 +19,6 @@ namespace a = anthropometry;
 using Run = std::pair<int, int>;
 constexpr double kArmRadius = 0.035;  // x H, half an upper arm's thickness  // [first, last] x of a horizontal run of foreground pixels
 
-std::vector<Run> RowRuns(const cv::Mat& mask, int y) {
-  std::vector<Run> runs;
-  if (y < 0 || y >= mask.rows) return runs;
-  const uint8_t* row = mask.ptr<uint8_t>(y);
-  for (int x = 0; x < mask.cols;) {
-    if (!row[x]) {
-      ++x;
-      continue;
-    }
-    const int first = x;
-    while (x < mask.cols && row[x]) ++x;
-    runs.emplace_back(first, x - 1);
-  }
-  return runs;
-}
-
 bool Inside(const cv::Mat& mask, cv::Point2d p) {
   const int x = static_cast<int>(std::lround(p.x)), y = static_cast<int>(std::lround(p.y));
   return x >= 0 && y >= 0 && x < mask.cols && y < mask.rows && mask.at<uint8_t>(y, x) != 0;
@@ -70,14 +54,14 @@ double CentreLine(const cv::Mat& mask, const Frame& f) {
   double sum = 0, count = 0;
   const int head_bottom = static_cast<int>(f.YAt(a::kChin));
   for (int y = f.top; y <= head_bottom; ++y) {
-    for (const Run& run : RowRuns(mask, y)) {
+    for (const Run& run : MaskRowRuns(mask, y)) {
       sum += (run.first + run.second) * 0.5 * (run.second - run.first + 1);
       count += run.second - run.first + 1;
     }
   }
   const double head_x = count > 0 ? sum / count : mask.cols / 2.0;
   // The torso run at chest height is the one containing the head's x.
-  for (const Run& run : RowRuns(mask, static_cast<int>(f.YAt(a::kChest)))) {
+  for (const Run& run : MaskRowRuns(mask, static_cast<int>(f.YAt(a::kChest)))) {
     if (run.first <= head_x && head_x <= run.second && (run.second - run.first) < 0.4 * f.height) {
       return 0.5 * (head_x + 0.5 * (run.first + run.second));
     }
@@ -113,7 +97,7 @@ std::optional<LegLine> FitLine(const std::vector<cv::Point2d>& points) {
 // The background gap between the legs on row y near x: [first, last] background x bounded by foreground
 // on both sides, or nullopt when x is on the person or no leg lies on one side.
 std::optional<Run> GapAround(const cv::Mat& mask, int y, double x) {
-  const std::vector<Run> runs = RowRuns(mask, y);
+  const std::vector<Run> runs = MaskRowRuns(mask, y);
   for (size_t i = 0; i + 1 < runs.size(); ++i) {
     const int gap_first = runs[i].second + 1, gap_last = runs[i + 1].first - 1;
     if (gap_first - 1 <= x && x <= gap_last + 1) return Run{gap_first, gap_last};
@@ -133,7 +117,7 @@ Legs FindLegs(const cv::Mat& mask, const Frame& f, const FirstFrameOptions& opti
   double gap_x = f.centre_x;
   bool gap_seen = false;
   for (int y = shank_bottom; y >= shank_top; --y) {
-    const std::vector<Run> runs = RowRuns(mask, y);
+    const std::vector<Run> runs = MaskRowRuns(mask, y);
     if (runs.empty()) continue;
     if (const auto gap = GapAround(mask, y, gap_x); gap && std::abs(0.5 * (gap->first + gap->second) - f.centre_x) < 0.15 * f.height) {
       gap_seen = true;
@@ -189,7 +173,7 @@ cv::Point2d Shoulder(const cv::Mat& mask, const Frame& f, int side, double arm_d
   const double edge_inset = arm_radius / std::cos(arm_deg * M_PI / 180);
   // Outer edge of the body run at shoulder height; a run reaching far out is an arm raised to this
   // height, which hides the edge.
-  for (const Run& run : RowRuns(mask, static_cast<int>(std::lround(shoulder.y)))) {
+  for (const Run& run : MaskRowRuns(mask, static_cast<int>(std::lround(shoulder.y)))) {
     if (run.first > f.centre_x || run.second < f.centre_x) continue;
     const double edge = side > 0 ? run.second : run.first;
     const double half_width = std::abs(edge - f.centre_x);
@@ -303,7 +287,7 @@ FrameUsability AssessFirstFrame(const cv::Mat& raw_mask, const FirstFrameOptions
   // Lean: head centre against the feet's centre.
   double feet_sum = 0, feet_count = 0;
   for (int y = static_cast<int>(f.YAt(0.06)); y <= f.floor; ++y) {
-    for (const Run& run : RowRuns(mask, y)) {
+    for (const Run& run : MaskRowRuns(mask, y)) {
       feet_sum += 0.5 * (run.first + run.second) * (run.second - run.first + 1);
       feet_count += run.second - run.first + 1;
     }

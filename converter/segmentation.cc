@@ -203,6 +203,22 @@ bool PullInside(const cv::Mat& mask, int radius, cv::Point2f* p) {
   return true;
 }
 
+std::vector<std::pair<int, int>> MaskRowRuns(const cv::Mat& mask, int y) {
+  std::vector<std::pair<int, int>> runs;
+  if (y < 0 || y >= mask.rows) return runs;
+  const uint8_t* row = mask.ptr<uint8_t>(y);
+  for (int x = 0; x < mask.cols;) {
+    if (!row[x]) {
+      ++x;
+      continue;
+    }
+    const int first = x;
+    while (x < mask.cols && row[x]) ++x;
+    runs.emplace_back(first, x - 1);
+  }
+  return runs;
+}
+
 double MaskIoU(const cv::Mat& a, const cv::Mat& b) {
   const int uni = cv::countNonZero(a | b);
   return uni == 0 ? 1.0 : double(cv::countNonZero(a & b)) / uni;

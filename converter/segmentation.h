@@ -16,6 +16,7 @@
 
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
@@ -113,5 +114,9 @@ cv::Mat LargestBlobFilled(const cv::Mat& mask);
 bool PullInside(const cv::Mat& mask, int radius, cv::Point2f* p);
 // Intersection over union of two 0/255 masks (1 when both are empty).
 double MaskIoU(const cv::Mat& a, const cv::Mat& b);
+
+// The [first, last] x of each horizontal run of mask pixels (CV_8U, non-zero) on row y, left to right; none
+// for a row outside the image.
+std::vector<std::pair<int, int>> MaskRowRuns(const cv::Mat& mask, int y);
 
 }  // namespace vid2rig

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <optional>
+#include <utility>
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
@@ -236,14 +237,12 @@ float TorsoPx(const Pose2D& pose) {
   return Length(p[body::kNeck] - 0.5f * (p[body::kLeftHip] + p[body::kRightHip]));
 }
 
-// The horizontal run of mask pixels on row y through x0, walked at most max_reach_px either way: false if
-// (x0, y) is off the mask or outside the image.
-bool MaskRunAt(const cv::Mat& mask, int y, int x0, int max_reach_px, int* left, int* right) {
-  if (y < 0 || y >= mask.rows || x0 < 0 || x0 >= mask.cols || mask.at<uchar>(y, x0) == 0) return false;
-  *left = *right = x0;
-  while (*left > 0 && mask.at<uchar>(y, *left - 1) != 0 && x0 - *left < max_reach_px) --*left;
-  while (*right + 1 < mask.cols && mask.at<uchar>(y, *right + 1) != 0 && *right - x0 < max_reach_px) ++*right;
-  return true;
+// The mask run on row y that holds x0 ([first, last] x), if (x0, y) is on the mask.
+std::optional<std::pair<int, int>> MaskRunThrough(const cv::Mat& mask, int y, int x0) {
+  for (const auto& run : MaskRowRuns(mask, y)) {
+    if (run.first <= x0 && x0 <= run.second) return run;
+  }
+  return std::nullopt;
 }
 
 // The torso's silhouette width in pixels: the narrowest of the mask runs through the shoulder-centre ->
@@ -257,12 +256,12 @@ float TorsoWidthPx(const cv::Mat& mask, const Pose2D& pose, float* middle_x_px =
   float narrowest_px = 0;
   for (float f : {0.25f, 0.35f, 0.45f}) {
     const cv::Point2f q = top + f * (bottom - top);
-    int left = 0, right = 0;
-    if (!MaskRunAt(mask, cvRound(q.y), cvRound(q.x), mask.cols, &left, &right)) continue;
-    const float width_px = static_cast<float>(right - left + 1);
+    const auto run = MaskRunThrough(mask, cvRound(q.y), cvRound(q.x));
+    if (!run) continue;
+    const float width_px = static_cast<float>(run->second - run->first + 1);
     if (narrowest_px == 0 || width_px < narrowest_px) {
       narrowest_px = width_px;
-      if (middle_x_px) *middle_x_px = 0.5f * static_cast<float>(left + right);
+      if (middle_x_px) *middle_x_px = 0.5f * static_cast<float>(run->first + run->second);
     }
   }
   return narrowest_px;
@@ -853,9 +852,9 @@ std::optional<float> ThighAxisXAtHip(const cv::Mat& mask, cv::Point2f hip, cv::P
   int n = 0;
   for (float f : {0.2f, 0.35f, 0.5f, 0.65f}) {  // from the knee up
     const int y = cvRound(knee.y + f * (hip.y - knee.y)), x0 = cvRound(knee.x + f * (hip.x - knee.x));
-    int left = 0, right = 0;
-    if (!MaskRunAt(mask, y, x0, max_width_px, &left, &right)) continue;
-    if (right - left + 1 > max_width_px) continue;
+    const auto run = MaskRunThrough(mask, y, x0);
+    if (!run || run->second - run->first + 1 > max_width_px) continue;
+    const int left = run->first, right = run->second;
     if (std::abs(other_knee.y - other_hip.y) > 1) {
       const float u = (static_cast<float>(y) - other_hip.y) / (other_knee.y - other_hip.y);
       const float other_x = other_hip.x + u * (other_knee.x - other_hip.x);
