@@ -30,20 +30,18 @@ struct Bounds {
   double pa_mpjpe_mm;
 };
 
-// What a test changes: the body-model take before it is rendered.
-struct ClipEdits {
-  std::function<void(Take*)> take;
-};
+// What a test changes in the body-model take before it is rendered (empty: nothing).
+using TakeEdit = std::function<void(Take*)>;
 
 // Renders the sample mocap with `synth` as a lossless PNG sequence plus its plate, converts it with the
 // plate and --facing front, and scores the pipeline's own 2D and 3D joints.
 Expected<EvalReport> RenderConvertScore(const SynthOptions& synth, const std::filesystem::path& folder,
-                                        const ClipEdits& edits = {}) {
+                                        const TakeEdit& edit_take = {}) {
   Expected<Take> mocap = ImportFile(SampleMocap(), ImportOptions{});
   if (!mocap) return std::unexpected(mocap.error());
   Expected<Take> take = MakeSynthTake(*mocap, synth);
   if (!take) return std::unexpected(take.error());
-  if (edits.take) edits.take(&*take);
+  if (edit_take) edit_take(&*take);
   const SynthRenderer renderer(synth, MakeRoomBackground(synth));
   SynthTruth truth = MakeSynthTruthHeader(synth, renderer.camera());
   const std::string plate = (folder / "plate.png").string();
@@ -76,10 +74,10 @@ Expected<EvalReport> RenderConvertScore(const SynthOptions& synth, const std::fi
   return Evaluate(truth, result);
 }
 
-void ExpectWithin(const SynthOptions& synth, const Bounds& bounds, const ClipEdits& edits = {}) {
+void ExpectWithin(const SynthOptions& synth, const Bounds& bounds, const TakeEdit& edit_take = {}) {
   if (!std::filesystem::exists(SampleMocap())) GTEST_SKIP() << "samples/cmu_05_01.bvh absent";
   vid2rig::testing::ScratchFolder folder;
-  Expected<EvalReport> scores = RenderConvertScore(synth, folder.path(), edits);
+  Expected<EvalReport> scores = RenderConvertScore(synth, folder.path(), edit_take);
   ASSERT_TRUE(scores) << scores.error().message;
   ASSERT_TRUE(scores->has_2d && scores->has_3d);
   EXPECT_EQ(scores->frames_result, scores->frames_truth);
@@ -155,7 +153,7 @@ TEST(AccuracyRegression, TurnsAndWalksAcross) {
   // that walk-across's plain clothes lose (without the knee rule the same; without both, PA-MPJPE
   // 120.3 mm). So this bounds the whole path, not those rules (the tracker's unit tests do).
   ExpectWithin(synth, {.err2d_mean_pct = 1.8, .err2d_p95_pct = 4.55, .pa_mpjpe_mm = 145},
-               {.take = [&](Take* take) { TurnTake(walk_from, 15, 90, take); }});
+               [&](Take* take) { TurnTake(walk_from, 15, 90, take); });
 }
 
 }  // namespace

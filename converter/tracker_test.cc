@@ -1018,8 +1018,8 @@ TEST(Tracker, LostHipsAreNotMovedOntoLegsSideBySide) {
 // by default from above the neck down to the hips' row + 23 px: over the torso and arms, so that the neck,
 // shoulders and hips are lost and no plate has a tracked joint to follow).
 // pose_at(f) is the truth before the shift; the silhouette is FigureMask's plus a torso box from the
-// shoulders' row to the hips', band_half_px(f) either side of the centre line, wider than what FigureMask
-// draws there. The grey patch and the box move with the figure.
+// shoulders' row to the hips', band_half_px(f) either side of the shoulders' middle, wider than what
+// FigureMask draws there. The grey patch and the box move with the figure.
 struct TorsoRun {
   Pose2D tracked, truth;
   std::vector<std::array<bool, body::kJointCount>> lost;
@@ -1027,6 +1027,10 @@ struct TorsoRun {
 struct PlainCloth {
   float step_px = 1;
   std::optional<float> cover_top_y_px, cover_bottom_y_px;  // image rows; unset: the defaults above
+  // A joint kept tracked: the start frame's texture around it (tracked_patch_half_px either side) is drawn
+  // over the cloth at its true place in every frame, so that LK follows it through the turn. -1: none.
+  int tracked_joint = -1;
+  int tracked_patch_half_px = 8;
 };
 template <typename PoseAt, typename BandHalf>
 TorsoRun TrackTorsoUnderPlainCloth(const TrackerOptions& options, int frames, PoseAt pose_at, BandHalf band_half_px,
@@ -1038,16 +1042,30 @@ TorsoRun TrackTorsoUnderPlainCloth(const TrackerOptions& options, int frames, Po
   const int cover_bottom_y_px = cvRound(cloth.cover_bottom_y_px.value_or(q[body::kLeftHip].y + 23));
   JointTracker tracker(options, BoneLengthsPx());
   TorsoRun run;
+  cv::Mat first_image;
+  std::array<cv::Point2f, body::kJointCount> start_truth;
   for (int f = 0; f < frames; ++f) {
     const cv::Point2f shift(cloth.step_px * static_cast<float>(f), 0);
     Pose2D truth = pose_at(f);
     for (auto& point : truth.joint_in_image_px) point += shift;
     cv::Mat image = texture.Frame(shift), mask = FigureMask(truth);
-    const float centre_x_px = q[body::kNeck].x + shift.x, half_px = band_half_px(f);
+    // The box is centred on the shoulders (a neck off their middle is a head held to one side).
+    const auto& t = truth.joint_in_image_px;
+    const float centre_x_px = 0.5f * (t[body::kLeftShoulder].x + t[body::kRightShoulder].x), half_px = band_half_px(f);
     cv::rectangle(mask, cv::Point2f(centre_x_px - half_px, q[body::kLeftShoulder].y),
                   cv::Point2f(centre_x_px + half_px, q[body::kLeftHip].y), 255, -1);
+    if (f == 0) first_image = image.clone();
     if (f >= 1) image(cv::Range(cover_top_y_px, cover_bottom_y_px), cv::Range::all()).setTo(128);
+    if (f >= 1 && cloth.tracked_joint >= 0) {
+      // Pixel u of the patch shows the start's texture at (start joint) + (u - true joint).
+      const int j = cloth.tracked_joint, half = cloth.tracked_patch_half_px;
+      const cv::Point at(cvRound(t[j].x), cvRound(t[j].y));
+      cv::Mat patch;
+      cv::getRectSubPix(first_image, cv::Size(2 * half + 1, 2 * half + 1), start_truth[j] + (cv::Point2f(at) - t[j]), patch);
+      patch.copyTo(image(cv::Rect(at.x - half, at.y - half, 2 * half + 1, 2 * half + 1)));
+    }
     if (f == 0) {
+      start_truth = t;
       tracker.Start(image, truth, mask);
       run.tracked = truth;
     } else {
@@ -1130,81 +1148,163 @@ TEST(Tracker, LostTorsoJointsCloseUpAsTheTorsoTurnsSideOn) {
   }
 }
 
-TEST(Tracker, LostKneesOfASideOnWalkerGoInFrontOfTheirLegs) {
-  // A walker mid-stride, moving right at 3 px a frame (0.017 of the figure's height): each ankle 30 px
-  // behind its hip and 20 px up, so that the leg is shorter than thigh + shank and the knee bends forward,
-  // where the thigh and shank lengths meet in front of the hip -> ankle line (23.5 px off it). The figure
-  // moves with the texture, so the hips and ankles are tracked; plain cloth over the knees' rows loses the
-  // knees. The torso band narrows as in the turn (TurnedBandHalfPx): side-on from frame 12.
-  constexpr int kFrames = 15;
-  const Pose2D rest = RestImagePose({0, 0});
+TEST(Tracker, ATurningTorsosLostJointsCloseOnWhatIsStillTracked) {
+  // The turn again, with two things the test above does not have: the left shoulder stays tracked (its
+  // texture moves with it), so the lost right shoulder closes on it rather than about the band's middle;
+  // and the neck sits 12 px toward the right shoulder from the shoulders' middle (a head held to one side),
+  // so a lost neck must keep that offset x cos yaw. To frame 12 (72 degrees), the first side-on frame,
+  // where cos yaw is still 0.31 and the offset 3.7 px.
+  constexpr int kFrames = 13;
+  constexpr float kNeckOffsetPx = -12;
+  const auto pose_at = [&](int f) {
+    Pose2D pose = RestImagePose({0, 0});
+    pose.joint_in_image_px[body::kNeck].x += kNeckOffsetPx;
+    pose.joint_in_image_px[body::kHead].x += kNeckOffsetPx;
+    TurnShoulders(f, &pose);  // about the neck: the shoulders' middle closes on it too
+    return pose;
+  };
+  const auto band_half_px = [](int f) { return TurnedBandHalfPx(f); };
+  PlainCloth cloth;
+  cloth.tracked_joint = body::kLeftShoulder;
+  TrackerOptions with, without;
+  with.thigh_max_width = without.thigh_max_width = 0;
+  with.window_px = without.window_px = 15;  // inside the patch, and clear of the neck until the last frames
+  without.turned_torso_ratio = 0;
+  const TorsoRun run = TrackTorsoUnderPlainCloth(with, kFrames, pose_at, band_half_px, cloth);
+  const TorsoRun off = TrackTorsoUnderPlainCloth(without, kFrames, pose_at, band_half_px, cloth);
+  // The premises: the left shoulder tracked all along, the neck and right shoulder lost; the neck's offset
+  // from the shoulders' middle still over 3 px in the truth's last frame.
+  for (int f = 2; f < kFrames; ++f) {
+    EXPECT_FALSE(run.lost[f][body::kLeftShoulder]) << "frame " << f;
+    EXPECT_TRUE(run.lost[f][body::kRightShoulder] && run.lost[f][body::kNeck]) << "frame " << f;
+  }
+  const auto& t = run.truth.joint_in_image_px;
+  const float truth_neck_offset_px = t[body::kNeck].x - 0.5f * (t[body::kLeftShoulder].x + t[body::kRightShoulder].x);
+  EXPECT_LT(truth_neck_offset_px, -3.0f);
+  for (int j : {body::kLeftShoulder, body::kRightShoulder, body::kNeck}) {
+    const float with_px = std::abs(run.tracked.joint_in_image_px[j].x - t[j].x);
+    const float without_px = std::abs(off.tracked.joint_in_image_px[j].x - t[j].x);
+    EXPECT_LT(with_px, 1.5f) << body::kFileNames[j];
+    std::printf("%s: x %.1f px off with the turn rule, %.1f px without\n", std::string(body::kFileNames[j]).c_str(),
+                with_px, without_px);
+  }
+  // Without the rule the lost shoulder keeps its frontal distance from the tracked one.
+  const auto apart = [](const Pose2D& pose) {
+    return pose.joint_in_image_px[body::kLeftShoulder].x - pose.joint_in_image_px[body::kRightShoulder].x;
+  };
+  EXPECT_GT(apart(off.tracked) - apart(off.truth), 20.0f);
+}
+
+// Each knee where the thigh and shank lengths of `rest` meet, between its hip and `ankle_from_hip_px`
+// from it, on the side of +x (in front for a walker facing right).
+Pose2D WithLegs(const Pose2D& rest, cv::Point2f ankle_from_hip_px) {
+  Pose2D pose = rest;
   const auto& r = rest.joint_in_image_px;
-  Pose2D stride = rest;
-  auto& p = stride.joint_in_image_px;
+  auto& p = pose.joint_in_image_px;
   for (int ankle : {body::kLeftAnkle, body::kRightAnkle}) {
     const int knee = body::kParents[ankle], hip = body::kParents[knee];
-    p[ankle] = r[ankle] + cv::Point2f(r[hip].x - r[ankle].x - 30, -20);
+    p[ankle] = r[hip] + ankle_from_hip_px;
     const float thigh_px = Distance(r[hip], r[knee]), shank_px = Distance(r[knee], r[ankle]);
     const cv::Point2f leg = p[ankle] - p[hip];
     const float leg_px = std::hypot(leg.x, leg.y);
     const cv::Point2f along = leg * (1 / leg_px), normal(-along.y, along.x);
     const float along_px = (leg_px * leg_px + thigh_px * thigh_px - shank_px * shank_px) / (2 * leg_px);
     p[knee] = p[hip] + along * along_px +
-              (normal.x > 0 ? normal : -normal) * std::sqrt(thigh_px * thigh_px - along_px * along_px);
+              (normal.x > 0 ? normal : -normal) * std::sqrt(std::max(0.0f, thigh_px * thigh_px - along_px * along_px));
   }
-  // The shoulders and arms turn as well (the silhouette's torso would not narrow otherwise), the legs keep
-  // their stride under their hips.
-  const auto pose_at = [&](int f) {
-    Pose2D pose = stride;
-    TurnShoulders(f, &pose, /*hips_too=*/false);
-    return pose;
-  };
-  // The premises of the figure: each knee is a thigh from its hip and a shank from its ankle, and the leg
-  // is more than 10 px shorter than thigh + shank (else the knee would be on the line).
+  return pose;
+}
+
+TEST(Tracker, LostKneesOfASideOnWalkerGoInFrontOfTheirLegs) {
+  // A walker mid-stride, moving right at 3 px a frame (0.017 of the figure's height): each ankle 30 px
+  // behind its hip's x and 20 px above its rest height, so that the leg is shorter than thigh + shank and
+  // the knee bends forward, where the thigh and shank lengths meet in front of the hip -> ankle line (23.5
+  // px off it). The figure moves with the texture, so the hips and ankles are tracked; plain cloth over the
+  // knees' rows loses the knees. The torso band narrows as in the turn (TurnedBandHalfPx): side-on from
+  // frame 12. And straight legs (the rest's, as long as thigh + shank): the knee goes on the line at the
+  // thigh's share.
+  constexpr int kFrames = 15;
+  const Pose2D rest = RestImagePose({0, 0});
+  const auto& r = rest.joint_in_image_px;
+  const cv::Point2f rest_ankle_from_hip = r[body::kLeftAnkle] - r[body::kLeftHip];
+  const float rest_leg_px = std::hypot(rest_ankle_from_hip.x, rest_ankle_from_hip.y);
+  const Pose2D stride = WithLegs(rest, rest_ankle_from_hip + cv::Point2f(-30, -20));
+  const Pose2D straight = WithLegs(rest, rest_ankle_from_hip);
+  // The premises of the legs: each knee a thigh from its hip and a shank from its ankle; the stride's leg
+  // more than 10 px shorter than thigh + shank, the straight one not shorter.
   for (int knee : {body::kLeftKnee, body::kRightKnee}) {
     const int hip = body::kParents[knee], ankle = knee + 1;
-    EXPECT_NEAR(Distance(p[hip], p[knee]), Distance(r[hip], r[knee]), 0.01f) << body::kFileNames[knee];
-    EXPECT_NEAR(Distance(p[knee], p[ankle]), Distance(r[knee], r[ankle]), 0.01f) << body::kFileNames[knee];
-    EXPECT_LT(Distance(p[hip], p[ankle]), Distance(r[hip], r[ankle]) - 10) << body::kFileNames[knee];
+    for (const Pose2D* legs : {&stride, &straight}) {
+      const auto& p = legs->joint_in_image_px;
+      EXPECT_NEAR(Distance(p[hip], p[knee]), Distance(r[hip], r[knee]), 0.01f) << body::kFileNames[knee];
+      EXPECT_NEAR(Distance(p[knee], p[ankle]), Distance(r[knee], r[ankle]), 0.01f) << body::kFileNames[knee];
+    }
+    const auto leg_px = [&](const Pose2D& legs) {
+      return Distance(legs.joint_in_image_px[hip], legs.joint_in_image_px[ankle]);
+    };
+    EXPECT_LT(leg_px(stride), rest_leg_px - 10) << body::kFileNames[knee];
+    EXPECT_GE(leg_px(straight), rest_leg_px - 0.01f) << body::kFileNames[knee];
   }
-  PlainCloth cloth;  // over the knees' rows; each case below sets its step
-  cloth.cover_top_y_px = p[body::kLeftKnee].y - 14;
-  cloth.cover_bottom_y_px = p[body::kLeftKnee].y + 15;
   TrackerOptions with;
   with.min_travel_per_frame = 0.01;
   with.travel_window_frames = 10;  // full from frame 11; the band is side-on from frame 12
   TrackerOptions without = with;
   without.side_on_knees_forward = false;
+  enum class Expect { kInFront, kOnTheLine, kLeftAlone };
   struct Case {
     const char* name;
+    const Pose2D* legs;
     float step_px;
     bool side_on;
     bool backward_in_time;  // the tracker told so: the walker faces right but moves left in the image
-    bool moved;             // what the rule should do
+    Expect expect;
   };
   // Slow: 1 px a frame is 10 px over the window, under its 17.5.
-  for (const Case& c : {Case{"walking side-on", 3, true, false, true}, Case{"standing side-on", 0, true, false, false},
-                        Case{"slow side-on", 1, true, false, false}, Case{"walking frontal", 3, false, false, false},
-                        Case{"side-on, tracked backward in time", -3, true, true, true}}) {
+  for (const Case& c : {Case{"walking side-on", &stride, 3, true, false, Expect::kInFront},
+                        Case{"standing side-on", &stride, 0, true, false, Expect::kLeftAlone},
+                        Case{"slow side-on", &stride, 1, true, false, Expect::kLeftAlone},
+                        Case{"walking frontal", &stride, 3, false, false, Expect::kLeftAlone},
+                        Case{"side-on, tracked backward in time", &stride, -3, true, true, Expect::kInFront},
+                        Case{"walking side-on, legs straight", &straight, 3, true, false, Expect::kOnTheLine}}) {
     SCOPED_TRACE(c.name);
-    PlainCloth this_cloth = cloth;
-    this_cloth.step_px = c.step_px;
+    const auto& legs = c.legs->joint_in_image_px;
+    // The shoulders and arms turn as well (the silhouette's torso would not narrow otherwise), the legs keep
+    // their pose under their hips.
+    const auto pose_at = [&](int f) {
+      Pose2D pose = *c.legs;
+      TurnShoulders(f, &pose, /*hips_too=*/false);
+      return pose;
+    };
+    PlainCloth cloth;  // over the knees' rows
+    cloth.step_px = c.step_px;
+    cloth.cover_top_y_px = legs[body::kLeftKnee].y - 14;
+    cloth.cover_bottom_y_px = legs[body::kLeftKnee].y + 15;
     const auto band = [&](int f) { return c.side_on ? TurnedBandHalfPx(f) : FrontalBandHalfPx(); };
     TrackerOptions this_with = with, this_without = without;
     this_with.backward_in_time = this_without.backward_in_time = c.backward_in_time;
-    const TorsoRun run = TrackTorsoUnderPlainCloth(this_with, kFrames, pose_at, band, this_cloth);
-    const TorsoRun off = TrackTorsoUnderPlainCloth(this_without, kFrames, pose_at, band, this_cloth);
+    const TorsoRun run = TrackTorsoUnderPlainCloth(this_with, kFrames, pose_at, band, cloth);
+    const TorsoRun off = TrackTorsoUnderPlainCloth(this_without, kFrames, pose_at, band, cloth);
     for (int knee : {body::kLeftKnee, body::kRightKnee}) {
       const int ankle = knee + 1, hip = body::kParents[knee];
       EXPECT_TRUE(run.lost.back()[knee]) << body::kFileNames[knee];  // the premises: the rule looks at it
       EXPECT_FALSE(run.lost.back()[ankle] || run.lost.back()[hip]) << body::kFileNames[knee];
-      const float with_px = Distance(run.tracked.joint_in_image_px[knee], run.truth.joint_in_image_px[knee]);
+      const auto& q = run.tracked.joint_in_image_px;
+      const float with_px = Distance(q[knee], run.truth.joint_in_image_px[knee]);
       const float without_px = Distance(off.tracked.joint_in_image_px[knee], off.truth.joint_in_image_px[knee]);
-      if (c.moved) {
-        EXPECT_LT(with_px, 3.0f) << body::kFileNames[knee];
-        EXPECT_GT(without_px, 10.0f) << body::kFileNames[knee];
-      } else {
-        EXPECT_EQ(run.tracked.joint_in_image_px[knee], off.tracked.joint_in_image_px[knee]) << body::kFileNames[knee];
+      switch (c.expect) {
+        case Expect::kInFront:
+          EXPECT_LT(with_px, 3.0f) << body::kFileNames[knee];
+          EXPECT_GT(without_px, 10.0f) << body::kFileNames[knee];
+          break;
+        case Expect::kOnTheLine: {  // at the thigh's share of the tracked hip -> ankle
+          const cv::Point2f on_line = q[hip] + (q[ankle] - q[hip]) * (Distance(r[hip], r[knee]) / rest_leg_px);
+          EXPECT_LT(Distance(q[knee], on_line), 0.5f) << body::kFileNames[knee];
+          EXPECT_LT(with_px, 1.5f) << body::kFileNames[knee];
+          break;
+        }
+        case Expect::kLeftAlone:
+          EXPECT_EQ(q[knee], off.tracked.joint_in_image_px[knee]) << body::kFileNames[knee];
+          break;
       }
       std::printf("%s, %s: %.1f px off with the rule, %.1f px without\n", c.name,
                   std::string(body::kFileNames[knee]).c_str(), with_px, without_px);
