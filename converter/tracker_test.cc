@@ -1016,10 +1016,10 @@ TEST(Tracker, LostHipsAreNotMovedOntoLegsSideBySide) {
 
 // The rest figure moving right `step_px` a frame under plain cloth (flat grey across the image from frame 1,
 // by default from above the neck down to the hips' row + 23 px: over the torso and arms, so that the neck,
-// shoulders and hips are lost and no plate has a tracked joint to follow).
+// shoulders and hips are lost and no plate has a tracked joint to follow, unless PlainCloth keeps one).
 // pose_at(f) is the truth before the shift; the silhouette is FigureMask's plus a torso box from the
-// shoulders' row to the hips', band_half_px(f) either side of the shoulders' middle, wider than what
-// FigureMask draws there. The grey patch and the box move with the figure.
+// shoulders' row to the hips', band_half_px(f) either side of the shoulders' middle (+ box_offset_px), wider
+// than what FigureMask draws there. The grey patch and the box move with the figure.
 struct TorsoRun {
   Pose2D tracked, truth;
   std::vector<std::array<bool, body::kJointCount>> lost;
@@ -1031,6 +1031,9 @@ struct PlainCloth {
   // over the cloth at its true place in every frame, so that LK follows it through the turn. -1: none.
   int tracked_joint = -1;
   int tracked_patch_half_px = 8;
+  // The torso box's centre this far right of the shoulders' middle (a torso not centred between the shoulder
+  // joints: a loose shirt, a bag).
+  float box_offset_px = 0;
 };
 template <typename PoseAt, typename BandHalf>
 TorsoRun TrackTorsoUnderPlainCloth(const TrackerOptions& options, int frames, PoseAt pose_at, BandHalf band_half_px,
@@ -1051,7 +1054,8 @@ TorsoRun TrackTorsoUnderPlainCloth(const TrackerOptions& options, int frames, Po
     cv::Mat image = texture.Frame(shift), mask = FigureMask(truth);
     // The box is centred on the shoulders (a neck off their middle is a head held to one side).
     const auto& t = truth.joint_in_image_px;
-    const float centre_x_px = 0.5f * (t[body::kLeftShoulder].x + t[body::kRightShoulder].x), half_px = band_half_px(f);
+    const float centre_x_px = 0.5f * (t[body::kLeftShoulder].x + t[body::kRightShoulder].x) + cloth.box_offset_px;
+    const float half_px = band_half_px(f);
     cv::rectangle(mask, cv::Point2f(centre_x_px - half_px, q[body::kLeftShoulder].y),
                   cv::Point2f(centre_x_px + half_px, q[body::kLeftHip].y), 255, -1);
     if (f == 0) first_image = image.clone();
@@ -1060,9 +1064,12 @@ TorsoRun TrackTorsoUnderPlainCloth(const TrackerOptions& options, int frames, Po
       // Pixel u of the patch shows the start's texture at (start joint) + (u - true joint).
       const int j = cloth.tracked_joint, half = cloth.tracked_patch_half_px;
       const cv::Point at(cvRound(t[j].x), cvRound(t[j].y));
+      const cv::Rect patch_rect(at.x - half, at.y - half, 2 * half + 1, 2 * half + 1);
+      const bool inside = (patch_rect & cv::Rect(cv::Point(0, 0), image.size())) == patch_rect;
+      EXPECT_TRUE(inside) << "the tracked joint's patch leaves the image in frame " << f;
       cv::Mat patch;
-      cv::getRectSubPix(first_image, cv::Size(2 * half + 1, 2 * half + 1), start_truth[j] + (cv::Point2f(at) - t[j]), patch);
-      patch.copyTo(image(cv::Rect(at.x - half, at.y - half, 2 * half + 1, 2 * half + 1)));
+      cv::getRectSubPix(first_image, patch_rect.size(), start_truth[j] + (cv::Point2f(at) - t[j]), patch);
+      if (inside) patch.copyTo(image(patch_rect));
     }
     if (f == 0) {
       start_truth = t;
@@ -1149,54 +1156,68 @@ TEST(Tracker, LostTorsoJointsCloseUpAsTheTorsoTurnsSideOn) {
 }
 
 TEST(Tracker, ATurningTorsosLostJointsCloseOnWhatIsStillTracked) {
-  // The turn again, with two things the test above does not have: the left shoulder stays tracked (its
-  // texture moves with it), so the lost right shoulder closes on it rather than about the band's middle;
-  // and the neck sits 12 px toward the right shoulder from the shoulders' middle (a head held to one side),
-  // so a lost neck must keep that offset x cos yaw. To frame 12 (72 degrees), the first side-on frame,
-  // where cos yaw is still 0.31 and the offset 3.7 px.
+  // The turn again, with three things the test above does not have. One shoulder stays tracked (its texture
+  // moves with it), so the lost one must close on it; the torso box sits 5 px off the shoulders' middle,
+  // so that closing about the band's middle instead would be 5 px off; and the neck (with the spine and
+  // head) sits 12 px from the shoulders' middle toward the lost shoulder, so a lost neck must keep that
+  // offset x cos yaw. To frame 12 (72 degrees), the first side-on frame, where cos yaw is still 0.31 and
+  // the neck's offset 3.7 px. Each side in turn.
   constexpr int kFrames = 13;
-  constexpr float kNeckOffsetPx = -12;
-  const auto pose_at = [&](int f) {
-    Pose2D pose = RestImagePose({0, 0});
-    pose.joint_in_image_px[body::kNeck].x += kNeckOffsetPx;
-    pose.joint_in_image_px[body::kHead].x += kNeckOffsetPx;
-    TurnShoulders(f, &pose);  // about the neck: the shoulders' middle closes on it too
-    return pose;
+  struct Case {
+    int tracked, lost;
+    float neck_offset_px, box_offset_px;
   };
-  const auto band_half_px = [](int f) { return TurnedBandHalfPx(f); };
-  PlainCloth cloth;
-  cloth.tracked_joint = body::kLeftShoulder;
-  TrackerOptions with, without;
-  with.thigh_max_width = without.thigh_max_width = 0;
-  with.window_px = without.window_px = 15;  // inside the patch, and clear of the neck until the last frames
-  without.turned_torso_ratio = 0;
-  const TorsoRun run = TrackTorsoUnderPlainCloth(with, kFrames, pose_at, band_half_px, cloth);
-  const TorsoRun off = TrackTorsoUnderPlainCloth(without, kFrames, pose_at, band_half_px, cloth);
-  // The premises: the left shoulder tracked all along, the neck and right shoulder lost; the neck's offset
-  // from the shoulders' middle still over 3 px in the truth's last frame.
-  for (int f = 2; f < kFrames; ++f) {
-    EXPECT_FALSE(run.lost[f][body::kLeftShoulder]) << "frame " << f;
-    EXPECT_TRUE(run.lost[f][body::kRightShoulder] && run.lost[f][body::kNeck]) << "frame " << f;
+  for (const Case& c : {Case{body::kLeftShoulder, body::kRightShoulder, -12, -5},
+                        Case{body::kRightShoulder, body::kLeftShoulder, 12, 5}}) {
+    SCOPED_TRACE(body::kFileNames[c.tracked]);
+    const auto pose_at = [&](int f) {
+      Pose2D pose = RestImagePose({0, 0});
+      // The spine too: left at the shoulders' middle, its 12 px-thick line would widen the band.
+      for (int j : {body::kAbdomen, body::kChest, body::kNeck, body::kHead}) pose.joint_in_image_px[j].x += c.neck_offset_px;
+      TurnShoulders(f, &pose);  // about the neck: the shoulders' middle closes on it too
+      return pose;
+    };
+    const auto band_half_px = [](int f) { return TurnedBandHalfPx(f); };
+    PlainCloth cloth;
+    cloth.tracked_joint = c.tracked;
+    cloth.box_offset_px = c.box_offset_px;
+    TrackerOptions with, without;
+    with.thigh_max_width = without.thigh_max_width = 0;
+    with.window_px = without.window_px = 15;  // inside the patch, and clear of the neck until the last frames
+    without.turned_torso_ratio = 0;
+    const TorsoRun run = TrackTorsoUnderPlainCloth(with, kFrames, pose_at, band_half_px, cloth);
+    const TorsoRun off = TrackTorsoUnderPlainCloth(without, kFrames, pose_at, band_half_px, cloth);
+    // The premises: one shoulder tracked all along, the other and the neck lost; the neck's offset from the
+    // shoulders' middle still over 3 px in the truth's last frame.
+    for (int f = 2; f < kFrames; ++f) {
+      EXPECT_FALSE(run.lost[f][c.tracked]) << "frame " << f;
+      EXPECT_TRUE(run.lost[f][c.lost] && run.lost[f][body::kNeck]) << "frame " << f;
+    }
+    const auto& t = run.truth.joint_in_image_px;
+    const float truth_neck_offset_px = t[body::kNeck].x - 0.5f * (t[body::kLeftShoulder].x + t[body::kRightShoulder].x);
+    EXPECT_GT(std::abs(truth_neck_offset_px), 3.0f);
+    for (int j : {c.tracked, c.lost, static_cast<int>(body::kNeck)}) {
+      const float with_px = std::abs(run.tracked.joint_in_image_px[j].x - t[j].x);
+      const float without_px = std::abs(off.tracked.joint_in_image_px[j].x - t[j].x);
+      EXPECT_LT(with_px, 1.5f) << body::kFileNames[j];
+      if (j != c.tracked) {
+        EXPECT_GT(without_px, 5.0f) << body::kFileNames[j];
+      }
+      std::printf("%s tracked, %s: x %.1f px off with the turn rule, %.1f px without\n",
+                  std::string(body::kFileNames[c.tracked]).c_str(), std::string(body::kFileNames[j]).c_str(), with_px,
+                  without_px);
+    }
+    // Without the rule the lost shoulder keeps its frontal distance from the tracked one.
+    const auto apart = [](const Pose2D& pose) {
+      return pose.joint_in_image_px[body::kLeftShoulder].x - pose.joint_in_image_px[body::kRightShoulder].x;
+    };
+    EXPECT_GT(apart(off.tracked) - apart(off.truth), 20.0f);
   }
-  const auto& t = run.truth.joint_in_image_px;
-  const float truth_neck_offset_px = t[body::kNeck].x - 0.5f * (t[body::kLeftShoulder].x + t[body::kRightShoulder].x);
-  EXPECT_LT(truth_neck_offset_px, -3.0f);
-  for (int j : {body::kLeftShoulder, body::kRightShoulder, body::kNeck}) {
-    const float with_px = std::abs(run.tracked.joint_in_image_px[j].x - t[j].x);
-    const float without_px = std::abs(off.tracked.joint_in_image_px[j].x - t[j].x);
-    EXPECT_LT(with_px, 1.5f) << body::kFileNames[j];
-    std::printf("%s: x %.1f px off with the turn rule, %.1f px without\n", std::string(body::kFileNames[j]).c_str(),
-                with_px, without_px);
-  }
-  // Without the rule the lost shoulder keeps its frontal distance from the tracked one.
-  const auto apart = [](const Pose2D& pose) {
-    return pose.joint_in_image_px[body::kLeftShoulder].x - pose.joint_in_image_px[body::kRightShoulder].x;
-  };
-  EXPECT_GT(apart(off.tracked) - apart(off.truth), 20.0f);
 }
 
-// Each knee where the thigh and shank lengths of `rest` meet, between its hip and `ankle_from_hip_px`
-// from it, on the side of +x (in front for a walker facing right).
+// `rest` with each ankle at its hip + ankle_from_hip_px (both legs alike: the rest pose's are mirror
+// images with the ankles under the hips), and each knee where the rest's thigh and shank lengths meet, on
+// the +x side of the hip -> ankle line (in front for a walker facing right).
 Pose2D WithLegs(const Pose2D& rest, cv::Point2f ankle_from_hip_px) {
   Pose2D pose = rest;
   const auto& r = rest.joint_in_image_px;
@@ -1221,8 +1242,10 @@ TEST(Tracker, LostKneesOfASideOnWalkerGoInFrontOfTheirLegs) {
   // the knee bends forward, where the thigh and shank lengths meet in front of the hip -> ankle line (23.5
   // px off it). The figure moves with the texture, so the hips and ankles are tracked; plain cloth over the
   // knees' rows loses the knees. The torso band narrows as in the turn (TurnedBandHalfPx): side-on from
-  // frame 12. And straight legs (the rest's, as long as thigh + shank): the knee goes on the line at the
-  // thigh's share.
+  // frame 12. And straight legs (the rest's, as long as thigh + shank): the knee stays on the line at the
+  // thigh's share. The rule off leaves it there too (it follows its hip), and with thigh and shank alike the
+  // two-circle point is that point as well, so this case pins where the rule puts a straight leg's knee,
+  // not which of its branches does it.
   constexpr int kFrames = 15;
   const Pose2D rest = RestImagePose({0, 0});
   const auto& r = rest.joint_in_image_px;
