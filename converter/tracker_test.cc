@@ -1027,6 +1027,8 @@ struct TorsoRun {
 struct PlainCloth {
   float step_px = 1;
   std::optional<float> cover_top_y_px, cover_bottom_y_px;  // image rows; unset: the defaults above
+  // Instead of rows, these rectangles (start-frame pixels, moving with the figure) when not empty.
+  std::vector<cv::Rect> cover_rects_px;
   // A joint kept tracked: the start frame's texture around it (tracked_patch_half_px either side) is drawn
   // over the cloth at its true place in every frame, so that LK follows it through the turn. -1: none.
   int tracked_joint = -1;
@@ -1059,7 +1061,12 @@ TorsoRun TrackTorsoUnderPlainCloth(const TrackerOptions& options, int frames, Po
     cv::rectangle(mask, cv::Point2f(centre_x_px - half_px, q[body::kLeftShoulder].y),
                   cv::Point2f(centre_x_px + half_px, q[body::kLeftHip].y), 255, -1);
     if (f == 0) first_image = image.clone();
-    if (f >= 1) image(cv::Range(cover_top_y_px, cover_bottom_y_px), cv::Range::all()).setTo(128);
+    if (f >= 1 && cloth.cover_rects_px.empty()) {
+      image(cv::Range(cover_top_y_px, cover_bottom_y_px), cv::Range::all()).setTo(128);
+    }
+    for (const cv::Rect& rect : cloth.cover_rects_px) {
+      if (f >= 1) image((rect + cv::Point(cvRound(shift.x), 0)) & cv::Rect(cv::Point(0, 0), image.size())).setTo(128);
+    }
     if (f >= 1 && cloth.tracked_joint >= 0) {
       // Pixel u of the patch shows the start's texture at (start joint) + (u - true joint).
       const int j = cloth.tracked_joint, half = cloth.tracked_patch_half_px;
@@ -1215,23 +1222,24 @@ TEST(Tracker, ATurningTorsosLostJointsCloseOnWhatIsStillTracked) {
   }
 }
 
-// `rest` with each ankle at its hip + ankle_from_hip_px (both legs alike: the rest pose's are mirror
-// images with the ankles under the hips), and each knee where the rest's thigh and shank lengths meet, on
-// the +x side of the hip -> ankle line (in front for a walker facing right).
-Pose2D WithLegs(const Pose2D& rest, cv::Point2f ankle_from_hip_px) {
+// `rest` with each ankle at its hip + ankle_from_hip_px[leg] (left, right), and each knee where the rest's
+// thigh and shank lengths meet, on the side of the hip -> ankle line whose x has the sign of knee_side_x
+// (+1: in front for a walker facing right).
+Pose2D WithLegs(const Pose2D& rest, const std::array<cv::Point2f, 2>& ankle_from_hip_px, float knee_side_x = 1) {
   Pose2D pose = rest;
   const auto& r = rest.joint_in_image_px;
   auto& p = pose.joint_in_image_px;
-  for (int ankle : {body::kLeftAnkle, body::kRightAnkle}) {
+  for (int leg : {0, 1}) {
+    const int ankle = leg == 0 ? body::kLeftAnkle : body::kRightAnkle;
     const int knee = body::kParents[ankle], hip = body::kParents[knee];
-    p[ankle] = r[hip] + ankle_from_hip_px;
+    p[ankle] = r[hip] + ankle_from_hip_px[leg];
     const float thigh_px = Distance(r[hip], r[knee]), shank_px = Distance(r[knee], r[ankle]);
-    const cv::Point2f leg = p[ankle] - p[hip];
-    const float leg_px = std::hypot(leg.x, leg.y);
-    const cv::Point2f along = leg * (1 / leg_px), normal(-along.y, along.x);
+    const cv::Point2f hip_to_ankle = p[ankle] - p[hip];
+    const float leg_px = std::hypot(hip_to_ankle.x, hip_to_ankle.y);
+    const cv::Point2f along = hip_to_ankle * (1 / leg_px), normal(-along.y, along.x);
     const float along_px = (leg_px * leg_px + thigh_px * thigh_px - shank_px * shank_px) / (2 * leg_px);
-    p[knee] = p[hip] + along * along_px +
-              (normal.x > 0 ? normal : -normal) * std::sqrt(std::max(0.0f, thigh_px * thigh_px - along_px * along_px));
+    p[knee] = p[hip] + along * along_px + (normal.x * knee_side_x > 0 ? normal : -normal) *
+                                              std::sqrt(std::max(0.0f, thigh_px * thigh_px - along_px * along_px));
   }
   return pose;
 }
@@ -1245,19 +1253,26 @@ TEST(Tracker, LostKneesOfASideOnWalkerGoInFrontOfTheirLegs) {
   // frame 12. And straight legs (the rest's, as long as thigh + shank): the knee stays on the line at the
   // thigh's share. The rule off leaves it there too (it follows its hip), and with thigh and shank alike the
   // two-circle point is that point as well, so this case pins where the rule puts a straight leg's knee,
-  // not which of its branches does it.
+  // not which of its branches does it. And legs across the image (a split, each knee bent behind its
+  // line): the rule must leave them, as a leg that does not hang has no front side to tell by x.
   constexpr int kFrames = 15;
   const Pose2D rest = RestImagePose({0, 0});
   const auto& r = rest.joint_in_image_px;
   const cv::Point2f rest_ankle_from_hip = r[body::kLeftAnkle] - r[body::kLeftHip];
   const float rest_leg_px = std::hypot(rest_ankle_from_hip.x, rest_ankle_from_hip.y);
-  const Pose2D stride = WithLegs(rest, rest_ankle_from_hip + cv::Point2f(-30, -20));
-  const Pose2D straight = WithLegs(rest, rest_ankle_from_hip);
+  const cv::Point2f stride_ankle = rest_ankle_from_hip + cv::Point2f(-30, -20);
+  const Pose2D stride = WithLegs(rest, {stride_ankle, stride_ankle});
+  const Pose2D straight = WithLegs(rest, {rest_ankle_from_hip, rest_ankle_from_hip});
+  // Each ankle out to its own side, 21 degrees below level; the knees behind (-x) of their lines. (The
+  // left knee, behind its line, is below its ankle: the knee-above-ankle rule raises it, rule on or off.)
+  const Pose2D split =
+      WithLegs(rest, {cv::Point2f(0.8f, 0.3f) * rest_leg_px, cv::Point2f(-0.8f, 0.3f) * rest_leg_px}, -1);
   // The premises of the legs: each knee a thigh from its hip and a shank from its ankle; the stride's leg
-  // more than 10 px shorter than thigh + shank, the straight one not shorter.
+  // more than 10 px shorter than thigh + shank, the straight one not shorter; the split's not hanging (its
+  // hip -> ankle over 60 degrees from straight down, kMinHangCos) and bent.
   for (int knee : {body::kLeftKnee, body::kRightKnee}) {
     const int hip = body::kParents[knee], ankle = knee + 1;
-    for (const Pose2D* legs : {&stride, &straight}) {
+    for (const Pose2D* legs : {&stride, &straight, &split}) {
       const auto& p = legs->joint_in_image_px;
       EXPECT_NEAR(Distance(p[hip], p[knee]), Distance(r[hip], r[knee]), 0.01f) << body::kFileNames[knee];
       EXPECT_NEAR(Distance(p[knee], p[ankle]), Distance(r[knee], r[ankle]), 0.01f) << body::kFileNames[knee];
@@ -1267,6 +1282,9 @@ TEST(Tracker, LostKneesOfASideOnWalkerGoInFrontOfTheirLegs) {
     };
     EXPECT_LT(leg_px(stride), rest_leg_px - 10) << body::kFileNames[knee];
     EXPECT_GE(leg_px(straight), rest_leg_px - 0.01f) << body::kFileNames[knee];
+    EXPECT_LT(split.joint_in_image_px[ankle].y - split.joint_in_image_px[hip].y, 0.5f * leg_px(split))
+        << body::kFileNames[knee];
+    EXPECT_LT(leg_px(split), rest_leg_px - 10) << body::kFileNames[knee];
   }
   TrackerOptions with;
   with.min_travel_per_frame = 0.01;
@@ -1288,7 +1306,8 @@ TEST(Tracker, LostKneesOfASideOnWalkerGoInFrontOfTheirLegs) {
                         Case{"slow side-on", &stride, 1, true, false, Expect::kLeftAlone},
                         Case{"walking frontal", &stride, 3, false, false, Expect::kLeftAlone},
                         Case{"side-on, tracked backward in time", &stride, -3, true, true, Expect::kInFront},
-                        Case{"walking side-on, legs straight", &straight, 3, true, false, Expect::kOnTheLine}}) {
+                        Case{"walking side-on, legs straight", &straight, 3, true, false, Expect::kOnTheLine},
+                        Case{"walking side-on, legs across the image", &split, 3, true, false, Expect::kLeftAlone}}) {
     SCOPED_TRACE(c.name);
     const auto& legs = c.legs->joint_in_image_px;
     // The shoulders and arms turn as well (the silhouette's torso would not narrow otherwise), the legs keep
@@ -1298,10 +1317,15 @@ TEST(Tracker, LostKneesOfASideOnWalkerGoInFrontOfTheirLegs) {
       TurnShoulders(f, &pose, /*hips_too=*/false);
       return pose;
     };
-    PlainCloth cloth;  // over the knees' rows
-    cloth.step_px = c.step_px;
+    PlainCloth cloth;  // over the knees' rows; a square over each knee for the split, whose knees share rows
+    cloth.step_px = c.step_px;  // with its hips and ankles
     cloth.cover_top_y_px = legs[body::kLeftKnee].y - 14;
     cloth.cover_bottom_y_px = legs[body::kLeftKnee].y + 15;
+    if (c.legs == &split) {
+      for (int knee : {body::kLeftKnee, body::kRightKnee}) {
+        cloth.cover_rects_px.emplace_back(cvRound(legs[knee].x) - 14, cvRound(legs[knee].y) - 14, 30, 30);
+      }
+    }
     const auto band = [&](int f) { return c.side_on ? TurnedBandHalfPx(f) : FrontalBandHalfPx(); };
     TrackerOptions this_with = with, this_without = without;
     this_with.backward_in_time = this_without.backward_in_time = c.backward_in_time;
