@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "converter/segmentation.h"
 #include "skeleton/anthropometry.h"
 
 namespace vid2rig {
@@ -1014,15 +1015,17 @@ TEST(Tracker, LostHipsAreNotMovedOntoLegsSideBySide) {
   EXPECT_GE(right, cvRound(p[body::kRightKnee].x));
 }
 
-// The rest figure moving right `step_px` a frame under plain cloth (flat grey across the image from frame 1,
+// The rest figure moving right `step_px` a frame under plain cloth (flat grey from frame 1, across the image
 // by default from above the neck down to the hips' row + 23 px: over the torso and arms, so that the neck,
-// shoulders and hips are lost and no plate has a tracked joint to follow, unless PlainCloth keeps one).
+// shoulders and hips are lost and no plate has a tracked joint to follow, unless PlainCloth keeps one; or
+// over PlainCloth's rectangles).
 // pose_at(f) is the truth before the shift; the silhouette is FigureMask's plus a torso box from the
 // shoulders' row to the hips', band_half_px(f) either side of the shoulders' middle (+ box_offset_px), wider
 // than what FigureMask draws there. The grey patch and the box move with the figure.
 struct TorsoRun {
   Pose2D tracked, truth;
   std::vector<std::array<bool, body::kJointCount>> lost;
+  cv::Mat last_mask;
 };
 struct PlainCloth {
   float step_px = 1;
@@ -1054,7 +1057,7 @@ TorsoRun TrackTorsoUnderPlainCloth(const TrackerOptions& options, int frames, Po
     Pose2D truth = pose_at(f);
     for (auto& point : truth.joint_in_image_px) point += shift;
     cv::Mat image = texture.Frame(shift), mask = FigureMask(truth);
-    // The box is centred on the shoulders (a neck off their middle is a head held to one side).
+    // The box is centred on the shoulders, + box_offset_px (a neck off their middle is a head held to one side).
     const auto& t = truth.joint_in_image_px;
     const float centre_x_px = 0.5f * (t[body::kLeftShoulder].x + t[body::kRightShoulder].x) + cloth.box_offset_px;
     const float half_px = band_half_px(f);
@@ -1065,7 +1068,7 @@ TorsoRun TrackTorsoUnderPlainCloth(const TrackerOptions& options, int frames, Po
       image(cv::Range(cover_top_y_px, cover_bottom_y_px), cv::Range::all()).setTo(128);
     }
     for (const cv::Rect& rect : cloth.cover_rects_px) {
-      if (f >= 1) image((rect + cv::Point(cvRound(shift.x), 0)) & cv::Rect(cv::Point(0, 0), image.size())).setTo(128);
+      if (f >= 1) image((rect + cv::Point(cvRound(shift.x), cvRound(shift.y))) & cv::Rect(cv::Point(0, 0), image.size())).setTo(128);
     }
     if (f >= 1 && cloth.tracked_joint >= 0) {
       // Pixel u of the patch shows the start's texture at (start joint) + (u - true joint).
@@ -1087,6 +1090,7 @@ TorsoRun TrackTorsoUnderPlainCloth(const TrackerOptions& options, int frames, Po
     }
     run.truth = truth;
     run.lost.push_back(tracker.lost());
+    run.last_mask = mask;
   }
   return run;
 }
@@ -1164,10 +1168,10 @@ TEST(Tracker, LostTorsoJointsCloseUpAsTheTorsoTurnsSideOn) {
 
 TEST(Tracker, ATurningTorsosLostJointsCloseOnWhatIsStillTracked) {
   // The turn again, with three things the test above does not have. One shoulder stays tracked (its texture
-  // moves with it), so the lost one must close on it; the torso box sits 5 px off the shoulders' middle,
-  // so that closing about the band's middle instead would be 5 px off; and the neck (with the spine and
-  // head) sits 12 px from the shoulders' middle toward the lost shoulder, so a lost neck must keep that
-  // offset x cos yaw. To frame 12 (72 degrees), the first side-on frame, where cos yaw is still 0.31 and
+  // moves with it), so the lost one must close on it; the torso box sits 5 px off the shoulders' middle
+  // (toward the lost shoulder; the side does not matter), so that closing about the band's middle instead
+  // would be about 5 px off; and the neck (with the spine and head) sits 12 px from the shoulders' middle
+  // toward the lost shoulder, so a lost neck must keep that offset x cos yaw. To frame 12 (72 degrees), the first side-on frame, where cos yaw is still 0.31 and
   // the neck's offset 3.7 px. Each side in turn.
   constexpr int kFrames = 13;
   struct Case {
@@ -1203,6 +1207,15 @@ TEST(Tracker, ATurningTorsosLostJointsCloseOnWhatIsStillTracked) {
     const auto& t = run.truth.joint_in_image_px;
     const float truth_neck_offset_px = t[body::kNeck].x - 0.5f * (t[body::kLeftShoulder].x + t[body::kRightShoulder].x);
     EXPECT_GT(std::abs(truth_neck_offset_px), 3.0f);
+    // And the band's middle (the mask's run on the band's middle row) over 3 px from the shoulders'.
+    const float shoulders_x_px = 0.5f * (t[body::kLeftShoulder].x + t[body::kRightShoulder].x);
+    const int band_y = cvRound(t[body::kLeftShoulder].y + 0.35f * (t[body::kLeftHip].y - t[body::kLeftShoulder].y));
+    const auto run_px = MaskRowRuns(run.last_mask, band_y);
+    const auto band = std::find_if(run_px.begin(), run_px.end(), [&](const std::pair<int, int>& r) {
+      return r.first <= cvRound(shoulders_x_px) && cvRound(shoulders_x_px) <= r.second;
+    });
+    ASSERT_NE(band, run_px.end());
+    EXPECT_GT(std::abs(0.5f * static_cast<float>(band->first + band->second) - shoulders_x_px), 3.0f);
     for (int j : {c.tracked, c.lost, static_cast<int>(body::kNeck)}) {
       const float with_px = std::abs(run.tracked.joint_in_image_px[j].x - t[j].x);
       const float without_px = std::abs(off.tracked.joint_in_image_px[j].x - t[j].x);
@@ -1225,6 +1238,17 @@ TEST(Tracker, ATurningTorsosLostJointsCloseOnWhatIsStillTracked) {
 // `rest` with each ankle at its hip + ankle_from_hip_px[leg] (left, right), and each knee where the rest's
 // thigh and shank lengths meet, on the side of the hip -> ankle line whose x has the sign of knee_side_x
 // (+1: in front for a walker facing right).
+// Where a thigh from `hip` and a shank from `ankle` meet, on the side of the hip -> ankle line whose x has
+// the sign of side_x (on the line when the leg is at least thigh + shank long).
+cv::Point2f TwoCirclePoint(cv::Point2f hip, cv::Point2f ankle, float thigh_px, float shank_px, float side_x) {
+  const cv::Point2f hip_to_ankle = ankle - hip;
+  const float leg_px = std::hypot(hip_to_ankle.x, hip_to_ankle.y);
+  const cv::Point2f along = hip_to_ankle * (1 / leg_px), normal(-along.y, along.x);
+  const float along_px = (leg_px * leg_px + thigh_px * thigh_px - shank_px * shank_px) / (2 * leg_px);
+  return hip + along * along_px +
+         (normal.x * side_x > 0 ? normal : -normal) * std::sqrt(std::max(0.0f, thigh_px * thigh_px - along_px * along_px));
+}
+
 Pose2D WithLegs(const Pose2D& rest, const std::array<cv::Point2f, 2>& ankle_from_hip_px, float knee_side_x = 1) {
   Pose2D pose = rest;
   const auto& r = rest.joint_in_image_px;
@@ -1233,13 +1257,7 @@ Pose2D WithLegs(const Pose2D& rest, const std::array<cv::Point2f, 2>& ankle_from
     const int ankle = leg == 0 ? body::kLeftAnkle : body::kRightAnkle;
     const int knee = body::kParents[ankle], hip = body::kParents[knee];
     p[ankle] = r[hip] + ankle_from_hip_px[leg];
-    const float thigh_px = Distance(r[hip], r[knee]), shank_px = Distance(r[knee], r[ankle]);
-    const cv::Point2f hip_to_ankle = p[ankle] - p[hip];
-    const float leg_px = std::hypot(hip_to_ankle.x, hip_to_ankle.y);
-    const cv::Point2f along = hip_to_ankle * (1 / leg_px), normal(-along.y, along.x);
-    const float along_px = (leg_px * leg_px + thigh_px * thigh_px - shank_px * shank_px) / (2 * leg_px);
-    p[knee] = p[hip] + along * along_px + (normal.x * knee_side_x > 0 ? normal : -normal) *
-                                              std::sqrt(std::max(0.0f, thigh_px * thigh_px - along_px * along_px));
+    p[knee] = TwoCirclePoint(p[hip], p[ankle], Distance(r[hip], r[knee]), Distance(r[knee], r[ankle]), knee_side_x);
   }
   return pose;
 }
@@ -1249,7 +1267,7 @@ TEST(Tracker, LostKneesOfASideOnWalkerGoInFrontOfTheirLegs) {
   // behind its hip's x and 20 px above its rest height, so that the leg is shorter than thigh + shank and
   // the knee bends forward, where the thigh and shank lengths meet in front of the hip -> ankle line (23.5
   // px off it). The figure moves with the texture, so the hips and ankles are tracked; plain cloth over the
-  // knees' rows loses the knees. The torso band narrows as in the turn (TurnedBandHalfPx): side-on from
+  // knees' rows (over each knee for the split below) loses the knees. The torso band narrows as in the turn (TurnedBandHalfPx): side-on from
   // frame 12. And straight legs (the rest's, as long as thigh + shank): the knee stays on the line at the
   // thigh's share. The rule off leaves it there too (it follows its hip), and with thigh and shank alike the
   // two-circle point is that point as well, so this case pins where the rule puts a straight leg's knee,
@@ -1317,14 +1335,17 @@ TEST(Tracker, LostKneesOfASideOnWalkerGoInFrontOfTheirLegs) {
       TurnShoulders(f, &pose, /*hips_too=*/false);
       return pose;
     };
-    PlainCloth cloth;  // over the knees' rows; a square over each knee for the split, whose knees share rows
-    cloth.step_px = c.step_px;  // with its hips and ankles
-    cloth.cover_top_y_px = legs[body::kLeftKnee].y - 14;
-    cloth.cover_bottom_y_px = legs[body::kLeftKnee].y + 15;
+    // Over the knees' rows; over each knee in a square for the split, whose right knee shares rows with the
+    // hips and left knee with the ankles.
+    PlainCloth cloth;
+    cloth.step_px = c.step_px;
     if (c.legs == &split) {
       for (int knee : {body::kLeftKnee, body::kRightKnee}) {
         cloth.cover_rects_px.emplace_back(cvRound(legs[knee].x) - 14, cvRound(legs[knee].y) - 14, 30, 30);
       }
+    } else {
+      cloth.cover_top_y_px = legs[body::kLeftKnee].y - 14;
+      cloth.cover_bottom_y_px = legs[body::kLeftKnee].y + 15;
     }
     const auto band = [&](int f) { return c.side_on ? TurnedBandHalfPx(f) : FrontalBandHalfPx(); };
     TrackerOptions this_with = with, this_without = without;
@@ -1349,9 +1370,14 @@ TEST(Tracker, LostKneesOfASideOnWalkerGoInFrontOfTheirLegs) {
           EXPECT_LT(with_px, 1.5f) << body::kFileNames[knee];
           break;
         }
-        case Expect::kLeftAlone:
+        case Expect::kLeftAlone: {
           EXPECT_EQ(q[knee], off.tracked.joint_in_image_px[knee]) << body::kFileNames[knee];
+          // The premise that leaving it is a choice: the rule's point in front is elsewhere.
+          const cv::Point2f in_front =
+              TwoCirclePoint(q[hip], q[ankle], Distance(r[hip], r[knee]), Distance(r[knee], r[ankle]), 1);
+          EXPECT_GT(Distance(q[knee], in_front), 5.0f) << body::kFileNames[knee];
           break;
+        }
       }
       std::printf("%s, %s: %.1f px off with the rule, %.1f px without\n", c.name,
                   std::string(body::kFileNames[knee]).c_str(), with_px, without_px);
