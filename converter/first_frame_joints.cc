@@ -16,8 +16,8 @@ namespace vid2rig {
 namespace {
 namespace a = anthropometry;
 
-using Run = std::pair<int, int>;
-constexpr double kArmRadius = 0.035;  // x H, half an upper arm's thickness  // [first, last] x of a horizontal run of foreground pixels
+using Run = std::pair<int, int>;       // [first, last] x of a horizontal run of foreground pixels
+constexpr double kArmRadius = 0.035;  // x H, half an upper arm's thickness
 
 bool Inside(const cv::Mat& mask, cv::Point2d p) {
   const int x = static_cast<int>(std::lround(p.x)), y = static_cast<int>(std::lround(p.y));

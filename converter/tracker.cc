@@ -41,6 +41,16 @@ bool IsLimitedBone(int joint) {
 // a middle joint (elbow, knee) so that both of its bones keep their bounds at once. Where the discs do not
 // meet, b (a child too far for both bones, likely slid) gives way and a's bound is kept: keeping b's
 // instead, as a single clamp would, measured CMU 05_12 3.80 -> 4.23 %.
+// Where the circles about a (radius ra) and b (rb) cross, the crossing on the side of the a -> b line that
+// `side` points to from a (either one for a side along the line); the point of the line nearest both when
+// they do not meet. Needs a != b.
+cv::Point2f CircleCrossing(cv::Point2f a, float ra, cv::Point2f b, float rb, cv::Point2f side) {
+  const float d = Length(b - a);
+  const cv::Point2f u = (b - a) * (1 / d), n(-u.y, u.x);
+  const float x = (d * d + ra * ra - rb * rb) / (2 * d), h = std::sqrt(std::max(0.0f, ra * ra - x * x));
+  return a + u * x + (n.dot(side) >= 0 ? n : -n) * h;
+}
+
 cv::Point2f NearestInBothDiscs(cv::Point2f q, cv::Point2f a, float ra, cv::Point2f b, float rb) {
   const auto within = [](cv::Point2f x, cv::Point2f centre, float r) {
     return Length(x - centre) <= r * 1.0001f + 1e-3f;
@@ -56,10 +66,7 @@ cv::Point2f NearestInBothDiscs(cv::Point2f q, cv::Point2f a, float ra, cv::Point
   // The discs do not meet (coincident centres return above): keep a's bound, on its circle toward b.
   const float d = Length(b - a);
   if (d >= ra + rb) return a + (b - a) * (ra / d);
-  const cv::Point2f u = (b - a) * (1 / d), n(-u.y, u.x);
-  const float x = (d * d + ra * ra - rb * rb) / (2 * d), h = std::sqrt(std::max(0.0f, ra * ra - x * x));
-  const cv::Point2f c1 = a + u * x + n * h, c2 = a + u * x - n * h;
-  return Length(c1 - q) <= Length(c2 - q) ? c1 : c2;
+  return CircleCrossing(a, ra, b, rb, q - a);  // the crossing on q's side is the nearer
 }
 
 // Zero-mean normalised cross-correlation of two equal-size CV_8U patches; `texture` gets the smaller std.
@@ -802,20 +809,11 @@ void JointTracker::KeepLostKneesInFront(Pose2D* pose) {
     const float leg_px = Length(hip_to_ankle_px);
     // A leg across the image (a kick, lying down) has no front side to tell by x.
     if (leg_px < 1 || hip_to_ankle_px.y <= kMinHangCos * leg_px || thigh_px <= 0 || shank_px <= 0) continue;
-    cv::Point2f knee_px;
-    if (leg_px >= thigh_px + shank_px) {
-      knee_px = p[hip] + hip_to_ankle_px * (thigh_px / (thigh_px + shank_px));
-    } else {  // the two circles' intersection: along the leg, then out of it toward the front
-      const cv::Point2f along = hip_to_ankle_px * (1 / leg_px);
-      const float along_px = (leg_px * leg_px + thigh_px * thigh_px - shank_px * shank_px) / (2 * leg_px);
-      const float out_px = std::sqrt(std::max(0.0f, thigh_px * thigh_px - along_px * along_px));
-      cv::Point2f normal(-along.y, along.x);
-      if (normal.x * forward < 0) normal = -normal;
-      knee_px = p[hip] + along * along_px + normal * out_px;
-    }
     // A placement, not motion: the velocity is left, as NarrowTurnedTorso does (adding the move to the
     // knee's velocity measured PA-MPJPE 0.5 mm apart on walk-across, a run of its own).
-    p[knee] = knee_px;
+    p[knee] = leg_px >= thigh_px + shank_px
+                  ? p[hip] + hip_to_ankle_px * (thigh_px / (thigh_px + shank_px))
+                  : CircleCrossing(p[hip], thigh_px, p[ankle], shank_px, cv::Point2f(forward, 0));
     pose->confidence[knee] *= options_.corrected_confidence_factor;
   }
 }
