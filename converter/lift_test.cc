@@ -3,6 +3,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -543,10 +544,14 @@ TEST(Lift, SharedClipsFromTruth2D) {
                     scale.bone_length_m[j], true_l, abs_err, sign_wrong, sign_checked);
       }
     }
-    // Bounds: the PA-MPJPE measured in the third session (dribble 36, byebye 20, jump 118, walk-across 40 mm;
-    // walk-across, seen from the side, only since the direction of travel decides its turn) plus ~20 %.
-    const double bound_m = std::string(name) == "jump" ? 0.14 : std::string(name) == "byebye" ? 0.03 : 0.05;
-    EXPECT_LT(pa, bound_m) << name;
+    // Bounds: the PA-MPJPE measured in the fifteenth session plus ~20 % (docs/depth-and-tracking.md).
+    const std::map<std::string, double> measured_m = {
+        {"dribble", 0.0357}, {"byebye", 0.0202}, {"jump", 0.0808}, {"walk-across", 0.0397}};
+    EXPECT_LT(pa, 1.2 * measured_m.at(name)) << name;
+    // Depth recovery must help: better than the same x, y with z = 0, and the sign rules better than the
+    // paper's unsigned |dz|.
+    EXPECT_LT(pa, 0.9 * pa_flat) << name;
+    EXPECT_LT(pa, 0.9 * pa_unsigned) << name;
   }
 }
 
