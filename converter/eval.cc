@@ -154,6 +154,13 @@ std::vector<glm::dvec3> ProcrustesAligned(std::span<const glm::dvec3> x, std::sp
   return out;
 }
 
+EvalResult WithFlatDepth(EvalResult result) {
+  for (Pose3D& pose : result.joints_in_world_m) {
+    for (glm::vec3& joint_in_world_m : pose) joint_in_world_m.z = 0;
+  }
+  return result;
+}
+
 Expected<EvalReport> Evaluate(const SynthTruth& truth, const EvalResult& result) {
   if (truth.joints_in_world_m.empty()) return MakeError(ErrorKind::kInput, "the truth has no frames");
   if (result.joints_in_world_m.empty()) return MakeError(ErrorKind::kInput, "the result has no frames");

@@ -57,6 +57,10 @@ struct EvalReport {
 
 Expected<EvalReport> Evaluate(const SynthTruth& truth, const EvalResult& result);
 
+// The same result with every joint's depth (world z) set to 0: the baseline that depth recovery must beat
+// (tests/bench/accuracy.py's "flat").
+EvalResult WithFlatDepth(EvalResult result);
+
 // The similarity transform (scale, rotation, translation) taking `x` closest to `y` in least squares,
 // applied to `x` (score.py's procrustes: no reflection).
 std::vector<glm::dvec3> ProcrustesAligned(std::span<const glm::dvec3> x, std::span<const glm::dvec3> y);

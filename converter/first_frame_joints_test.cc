@@ -120,9 +120,10 @@ struct Case {
 
 class FirstFrameJointsOnDrawnFigures : public ::testing::TestWithParam<Case> {};
 
-// Every one of the 16 joints within 2 % of the figure's height, for arms from hanging to a T-pose,
-// legs together or apart, anywhere in the frame and at any scale.
-TEST_P(FirstFrameJointsOnDrawnFigures, AllJointsWithinTwoPercentOfHeight) {
+// Every one of the 16 joints within 1 % of the figure's height plus a pixel, for arms from hanging to a
+// T-pose, legs together or apart, anywhere in the frame and at any scale. Measured (fifteenth session):
+// 0.50-0.82 % of the height, 1.0-2.9 px.
+TEST_P(FirstFrameJointsOnDrawnFigures, AllJointsWithinOnePercentOfHeight) {
   const Case c = GetParam();
   Figure fig;
   fig.arm_deg = c.arm_deg;
@@ -134,7 +135,9 @@ TEST_P(FirstFrameJointsOnDrawnFigures, AllJointsWithinTwoPercentOfHeight) {
   ASSERT_TRUE(pose.has_value()) << pose.error().message;
   std::string worst_joint;
   const double worst = WorstError(*pose, drawn.truth, &worst_joint);
-  EXPECT_LT(worst, 0.02 * c.height_px) << "worst joint " << worst_joint << " off by " << worst << " px";
+  std::printf("arms %.0f, legs %.0f, %.0f px tall: worst joint %s %.1f px off (%.2f %% of height)\n", c.arm_deg,
+              c.leg_deg, c.height_px, worst_joint.c_str(), worst, 100 * worst / c.height_px);
+  EXPECT_LT(worst, 0.01 * c.height_px + 1) << "worst joint " << worst_joint << " off by " << worst << " px";
   for (int j = 0; j < body::kJointCount; ++j) EXPECT_GT(pose->confidence[j], 0.f) << body::kFileNames[j];
 }
 
@@ -234,10 +237,14 @@ TEST(AssessFirstFrame, RejectsCutOffLeaningAndShapelessSilhouettes) {
 
 // The target on the shared synthetic clips: frame 0, segmented with the clip's plate (walk-across:
 // the temporal median), every one of the 14 tracked joints within 3 % of max(width, height) of the truth.
+// Each clip is also held to its own measure (fifteenth session) + 20 %, so that one clip getting twice as
+// bad under the target still fails.
 TEST(FirstFrameJointsOnSharedClips, WorstTrackedJointWithinThreePercent) {
   const std::filesystem::path dir = std::filesystem::path(VID2RIG_SHARED_DIR) / "data" / "synthetic";
   if (!std::filesystem::exists(dir)) GTEST_SKIP() << "../shared absent: " << dir;
-  for (const char* clip : {"dribble", "byebye", "jump", "walk-perspective", "walk-across"}) {
+  struct Clip { const char* name; double measured_pct; };
+  for (const auto& [clip, measured_pct] : {Clip{"dribble", 1.60}, Clip{"byebye", 0.99}, Clip{"jump", 2.45},
+                                           Clip{"walk-perspective", 1.94}, Clip{"walk-across", 1.71}}) {
     SCOPED_TRACE(clip);
     auto video = VideoSource::Open((dir / (std::string(clip) + ".mp4")).string(), {});
     ASSERT_TRUE(video.has_value()) << video.error().message;
@@ -274,6 +281,7 @@ TEST(FirstFrameJointsOnSharedClips, WorstTrackedJointWithinThreePercent) {
     std::printf("[ first frame ] %-17s background %-16s worst joint %-15s %.2f %% of max(w, h)\n", clip,
                 model->method.c_str(), worst_joint.c_str(), 100 * worst);
     EXPECT_LT(worst, 0.03) << worst_joint;
+    EXPECT_LT(100 * worst, 1.2 * measured_pct) << worst_joint;
   }
 }
 

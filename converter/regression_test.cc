@@ -1,7 +1,9 @@
 // Accuracy regression: small clips rendered from the bundled CMU 05_01 walk (samples/), converted by the
 // whole video pipeline and scored like the accuracy report (tests/bench/accuracy.py, docs/accuracy.md).
 // Each bound is the level measured when the test was written plus a stated margin, so a change that makes
-// the tracker or the depth recovery clearly worse fails here before it shows in the report. When a
+// the tracker clearly worse fails here before it shows in the report. Depth recovery moves these clips'
+// PA-MPJPE by only 4-6 %, inside that margin, so the first two clips must also beat their own joints
+// with every z = 0. When a
 // change makes a clip better, lower its bound (and update the measured value in the comment).
 #include <algorithm>
 #include <cmath>
@@ -28,6 +30,15 @@ struct Bounds {
   double err2d_mean_pct;
   double err2d_p95_pct;
   double pa_mpjpe_mm;
+  // The result's PA-MPJPE at most this share of the same joints' with every z = 0 (1: not checked, for a
+  // clip where depth recovery hardly moves the score).
+  double pa_mpjpe_share_of_flat = 1;
+};
+
+// The pipeline's scores as written and with every depth set to 0.
+struct Scores {
+  EvalReport as_written;
+  EvalReport flat;
 };
 
 // What a test changes in the body-model take before it is rendered (empty: nothing).
@@ -35,8 +46,8 @@ using TakeEdit = std::function<void(Take*)>;
 
 // Renders the sample mocap with `synth` as a lossless PNG sequence plus its plate, converts it with the
 // plate and --facing front, and scores the pipeline's own 2D and 3D joints.
-Expected<EvalReport> RenderConvertScore(const SynthOptions& synth, const std::filesystem::path& folder,
-                                        const TakeEdit& edit_take = {}) {
+Expected<Scores> RenderConvertScore(const SynthOptions& synth, const std::filesystem::path& folder,
+                                    const TakeEdit& edit_take = {}) {
   Expected<Take> mocap = ImportFile(SampleMocap(), ImportOptions{});
   if (!mocap) return std::unexpected(mocap.error());
   Expected<Take> take = MakeSynthTake(*mocap, synth);
@@ -71,23 +82,33 @@ Expected<EvalReport> RenderConvertScore(const SynthOptions& synth, const std::fi
     for (int j = 0; j < body::kJointCount; ++j) joints[j] = cv::Point2d(pose.joint_in_image_px[j]);
     result.joints_in_image_px.push_back(joints);
   }
-  return Evaluate(truth, result);
+  Expected<EvalReport> as_written = Evaluate(truth, result);
+  if (!as_written) return std::unexpected(as_written.error());
+  Expected<EvalReport> flat = Evaluate(truth, WithFlatDepth(result));
+  if (!flat) return std::unexpected(flat.error());
+  return Scores{*as_written, *flat};
 }
 
 void ExpectWithin(const SynthOptions& synth, const Bounds& bounds, const TakeEdit& edit_take = {}) {
   if (!std::filesystem::exists(SampleMocap())) GTEST_SKIP() << "samples/cmu_05_01.bvh absent";
   vid2rig::testing::ScratchFolder folder;
-  Expected<EvalReport> scores = RenderConvertScore(synth, folder.path(), edit_take);
-  ASSERT_TRUE(scores) << scores.error().message;
-  ASSERT_TRUE(scores->has_2d && scores->has_3d);
-  EXPECT_EQ(scores->frames_result, scores->frames_truth);
-  EXPECT_LT(scores->err2d_mean_pct, bounds.err2d_mean_pct);
-  EXPECT_LT(scores->err2d_p95_pct, bounds.err2d_p95_pct);
-  EXPECT_LT(scores->pa_mpjpe_mm, bounds.pa_mpjpe_mm);
+  Expected<Scores> both = RenderConvertScore(synth, folder.path(), edit_take);
+  ASSERT_TRUE(both) << both.error().message;
+  const EvalReport& scores = both->as_written;
+  ASSERT_TRUE(scores.has_2d && scores.has_3d);
+  EXPECT_EQ(scores.frames_result, scores.frames_truth);
+  EXPECT_LT(scores.err2d_mean_pct, bounds.err2d_mean_pct);
+  EXPECT_LT(scores.err2d_p95_pct, bounds.err2d_p95_pct);
+  EXPECT_LT(scores.pa_mpjpe_mm, bounds.pa_mpjpe_mm);
+  if (bounds.pa_mpjpe_share_of_flat < 1) {
+    EXPECT_LT(scores.pa_mpjpe_mm, bounds.pa_mpjpe_share_of_flat * both->flat.pa_mpjpe_mm);
+    EXPECT_LT(scores.mpjpe_mm, both->flat.mpjpe_mm);
+  }
   // For the record when a bound is tuned: the measured values.
-  std::printf("measured: 2D mean %.2f %%, p95 %.2f %%, first frame %.2f %%, PA-MPJPE %.1f mm, MPJPE %.1f mm\n",
-              scores->err2d_mean_pct, scores->err2d_p95_pct, scores->err2d_first_frame_max_pct, scores->pa_mpjpe_mm,
-              scores->mpjpe_mm);
+  std::printf("measured: 2D mean %.2f %%, p95 %.2f %%, first frame %.2f %%, PA-MPJPE %.1f mm, MPJPE %.1f mm; "
+              "with z = 0: PA-MPJPE %.1f mm, MPJPE %.1f mm\n",
+              scores.err2d_mean_pct, scores.err2d_p95_pct, scores.err2d_first_frame_max_pct, scores.pa_mpjpe_mm,
+              scores.mpjpe_mm, both->flat.pa_mpjpe_mm, both->flat.mpjpe_mm);
 }
 
 SynthOptions SmallClip(int frames) {
@@ -105,7 +126,9 @@ TEST(AccuracyRegression, OrthographicFrontalWalk) {
   synth.arm_angle_deg = 20;
   // Measured: 2D mean 1.39 %, p95 3.76 %, PA-MPJPE 71.0 mm (first frame 3.78 %, MPJPE 107.1 mm). Until
   // synth dropped CMU's leading T-pose frame, the clip snapped out of it: 2.50 %, 9.40 %, 98.8 mm.
-  ExpectWithin(synth, {.err2d_mean_pct = 1.65, .err2d_p95_pct = 4.6, .pa_mpjpe_mm = 86});
+  // With every z = 0 (fifteenth session): PA-MPJPE 74.3 mm (0.956 of it), MPJPE 109.6 mm; every z negated,
+  // 78.7 mm. The PA-MPJPE bound alone lets both through, so depth must also beat z = 0.
+  ExpectWithin(synth, {.err2d_mean_pct = 1.65, .err2d_p95_pct = 4.6, .pa_mpjpe_mm = 86, .pa_mpjpe_share_of_flat = 0.98});
 }
 
 TEST(AccuracyRegression, PerspectiveYawedWalkWithRaisedArms) {
@@ -117,8 +140,8 @@ TEST(AccuracyRegression, PerspectiveYawedWalkWithRaisedArms) {
   synth.seed = 7;
   // Measured: 2D mean 1.68 %, p95 3.91 %, PA-MPJPE 73.0 mm (first frame 3.26 %, MPJPE 105.2 mm; ninth
   // session, with the elbow pull and the two-bound placement; before, 1.70 %, 3.95 %, 74.5 mm); with the
-  // T-pose snap 3.06 %, 10.80 %, 114.9 mm.
-  ExpectWithin(synth, {.err2d_mean_pct = 2.0, .err2d_p95_pct = 4.7, .pa_mpjpe_mm = 86});
+  // T-pose snap 3.06 %, 10.80 %, 114.9 mm. With every z = 0: 77.7 mm (0.940 of it), MPJPE 109.3 mm.
+  ExpectWithin(synth, {.err2d_mean_pct = 2.0, .err2d_p95_pct = 4.7, .pa_mpjpe_mm = 86, .pa_mpjpe_share_of_flat = 0.97});
 }
 
 // The take turning about the vertical by a yaw of 0 until frame `from`, growing evenly to `turn_deg` over
@@ -151,7 +174,8 @@ TEST(AccuracyRegression, TurnsAndWalksAcross) {
   // Measured: 2D mean 1.49 %, p95 3.78 %, PA-MPJPE 120.5 mm (first frame 1.93 %, MPJPE 178.6 mm). The
   // side-on rules barely touch it: its costume is textured, and LK keeps the neck, shoulders and knees
   // that walk-across's plain clothes lose (without the knee rule the same; without both, PA-MPJPE
-  // 120.3 mm). So this bounds the whole path, not those rules (the tracker's unit tests do).
+  // 120.3 mm). So this bounds the whole path, not those rules (the tracker's unit tests do). Nor does it
+  // guard depth: with every z = 0 it measures 121.6 mm (MPJPE 179.2), within 1 %.
   ExpectWithin(synth, {.err2d_mean_pct = 1.8, .err2d_p95_pct = 4.55, .pa_mpjpe_mm = 145},
                [&](Take* take) { TurnTake(walk_from, 15, 90, take); });
 }

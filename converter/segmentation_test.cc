@@ -179,11 +179,15 @@ TEST(Segmentation, EmptySceneGivesNoSilhouetteAndTwoPeopleAreCounted) {
 
   cv::Mat two = background.clone();
   const cv::Mat first = DrawFigure(&two, 160);
-  DrawFigure(&two, 470);
+  const cv::Mat second = DrawFigure(&two, 470);
   const Silhouette silhouette = segmenter.Segment(WithNoise(two, 5));
   ASSERT_TRUE(silhouette.found);
   EXPECT_EQ(silhouette.people, 2);
-  EXPECT_LT(MaskIoU(silhouette.mask, first), 1.0);  // one of the two is followed, not both
+  // One of the two is followed, whole, and not the other.
+  const double iou_first = MaskIoU(silhouette.mask, first), iou_second = MaskIoU(silhouette.mask, second);
+  std::printf("IoU with the first figure %.2f, with the second %.2f\n", iou_first, iou_second);
+  EXPECT_GT(std::max(iou_first, iou_second), 0.8);
+  EXPECT_LT(std::min(iou_first, iou_second), 0.05);
   EXPECT_LT(silhouette.box.width, 200);
 }
 

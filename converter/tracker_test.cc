@@ -1508,7 +1508,10 @@ TEST(Tracker, SharedSyntheticClip) {
     for (double e : errors) within2 += e <= 2;
     std::printf("[ track %-8s ] frames %d  2D error mean %.2f %%  p95 %.2f %%  max %.2f %%  PCK@2%% %.1f %%\n", name,
                 frames, mean, p95, errors.back(), 100.0 * within2 / errors.size());
-    EXPECT_LT(mean, 5.0) << name;
+    // Measured (fifteenth session): mean 1.76 %, p95 5.17 %. A tracker that returns its start pose scores
+    // 3.44 % and 8.71 %. Bounds: measured + 20 %.
+    EXPECT_LT(mean, 2.1) << name;
+    EXPECT_LT(p95, 6.2) << name;
   }
 }
 

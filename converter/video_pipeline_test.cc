@@ -125,14 +125,25 @@ TEST_F(VideoPipeline, MarchingFigureIsTrackedAndLifted) {
   EXPECT_EQ(take_.animation.frame_count, frames);  // one rig frame per video frame
   EXPECT_EQ(report_.first_frame, 0);
   EXPECT_EQ(report_.segmentation_method, "plate");
-  // 2D: the tracker follows the joints (a tracker that stands still or drifts fails these).
-  EXPECT_LT(scores_.err2d_mean_pct, 2.0);
-  EXPECT_LT(scores_.err2d_p95_pct, 5.0);
+  // Measured (fifteenth session): 2D mean 0.66 %, p95 2.10 %, PA-MPJPE 46.0 mm, with z = 0 59.4 mm. The
+  // bounds are those plus about 20 %.
+  std::printf("measured: 2D mean %.2f %%, p95 %.2f %%, PA-MPJPE %.1f mm, MPJPE %.1f mm\n", scores_.err2d_mean_pct,
+              scores_.err2d_p95_pct, scores_.pa_mpjpe_mm, scores_.mpjpe_mm);
+  // 2D: the tracker follows the joints. One that stands still (the first frame's joints held) scores
+  // 1.01 % and 4.27 %, and fails these.
+  EXPECT_LT(scores_.err2d_mean_pct, 0.8);
+  EXPECT_LT(scores_.err2d_p95_pct, 2.5);
   // 3D: the abdomen is the root at z = 0 and bone lengths are constant.
   EXPECT_LT(scores_.root_abs_z_max_m, 1e-6);
   const auto world = AllJointPositions(take_.skeleton, take_.animation);
   for (int f = 0; f < frames; ++f) EXPECT_NEAR(world[f * kJointCount + kAbdomen].z, 0, 1e-5);
-  EXPECT_LT(scores_.pa_mpjpe_mm, 90);
+  EXPECT_LT(scores_.pa_mpjpe_mm, 55);
+  // Depth recovery must help: the same joints with every z = 0 score worse (every z negated: 78.7 mm).
+  auto flat = Evaluate(clip_.truth, WithFlatDepth(ResultOf(report_)));
+  ASSERT_TRUE(flat) << flat.error().message;
+  std::printf("with z = 0: PA-MPJPE %.1f mm, MPJPE %.1f mm\n", flat->pa_mpjpe_mm, flat->mpjpe_mm);
+  EXPECT_LT(scores_.pa_mpjpe_mm, 0.85 * flat->pa_mpjpe_mm);
+  EXPECT_LT(scores_.mpjpe_mm, flat->mpjpe_mm);
 }
 
 // The march bends the shanks only 23 degrees out of the image plane: inside the default limb noise margin
@@ -200,7 +211,9 @@ TEST_F(VideoPipeline, PersonLostMidClipIsHeldWarnedAndReacquired) {
   }
   EXPECT_LT(confidence_lost / lost, 0.25);
   EXPECT_LT(confidence_lost / lost, 0.5 * confidence_seen / seen);
-  // Back on the person within a few frames of its return: the 2D error of the last 15 frames stays low.
+  // Back on the person within a few frames of its return: the 2D error of the last 15 frames stays low
+  // (measured 0.75 %; the joints held where the person was lost score 2.45 %, since the figure marches on
+  // the spot).
   double error_px = 0;
   int count = 0;
   for (int f = frames - 15; f < frames; ++f) {
@@ -209,7 +222,7 @@ TEST_F(VideoPipeline, PersonLostMidClipIsHeldWarnedAndReacquired) {
       error_px += cv::norm(cv::Point2d(report_.poses_2d[f].joint_in_image_px[j]) - truth), ++count;
     }
   }
-  EXPECT_LT(error_px / count / std::max(synth.width_px, synth.height_px) * 100, 4.0);
+  EXPECT_LT(error_px / count / std::max(synth.width_px, synth.height_px) * 100, 1.0);
 }
 
 // A live stream is read once: no background sampled ahead, no scan for the first frame through a second
@@ -241,7 +254,8 @@ TEST_F(VideoPipeline, LiveStreamFindsItsFirstFrameInOnePass) {
       ++count;
     }
   }
-  EXPECT_LT(error_px / count / std::max(synth.width_px, synth.height_px) * 100, 2.0);
+  // Measured 0.63 %; the first tracked pose held through the clip scores 1.03 %.
+  EXPECT_LT(error_px / count / std::max(synth.width_px, synth.height_px) * 100, 0.8);
 }
 
 TEST(VideoPipelineErrors, RefusesMissingAndTooShortInput) {
