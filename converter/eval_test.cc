@@ -95,6 +95,27 @@ TEST(Eval, A3DErrorOnOneJointIsItsMeanOverTrackedJoints) {
   EXPECT_NEAR(report.mpjpe_mm_per_joint[0], 0.0, 1e-3);
 }
 
+// The flat baseline keeps x, y and the 2D, and sets every depth to 0; the truth's depth is what it loses.
+TEST(Eval, FlatDepthZeroesOnlyTheDepth) {
+  const SynthTruth truth = MakeTruth(20);
+  const EvalResult exact = Identical(truth);
+  const EvalResult flat = WithFlatDepth(exact);
+  ASSERT_EQ(flat.joints_in_world_m.size(), exact.joints_in_world_m.size());
+  double truth_depth_m = 0;
+  for (size_t f = 0; f < flat.joints_in_world_m.size(); ++f) {
+    for (int j = 0; j < kJointCount; ++j) {
+      const glm::vec3& e = exact.joints_in_world_m[f][j];
+      EXPECT_EQ(flat.joints_in_world_m[f][j], glm::vec3(e.x, e.y, 0));
+      truth_depth_m = std::max(truth_depth_m, static_cast<double>(std::abs(e.z - exact.joints_in_world_m[f][kAbdomen].z)));
+    }
+  }
+  EXPECT_EQ(flat.joints_in_image_px, exact.joints_in_image_px);
+  ASSERT_GT(truth_depth_m, 0.05);  // the take has depth to lose
+  const EvalReport report = Evaluate(truth, flat).value();
+  EXPECT_GT(report.mpjpe_mm, 1);
+  EXPECT_NEAR(report.err2d_mean_pct, 0, 1e-12);
+}
+
 TEST(Eval, A2DOffsetOfOnePercentIsOnePercent) {
   const SynthTruth truth = MakeTruth(20);
   EvalResult result = Identical(truth);

@@ -3,7 +3,6 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <map>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -482,7 +481,10 @@ double ProcrustesError(const Pose3D& lifted, const Pose3D& truth) {
 TEST(Lift, SharedClipsFromTruth2D) {
   const std::filesystem::path dir = std::filesystem::path(VID2RIG_SHARED_DIR) / "data" / "synthetic";
   if (!std::filesystem::exists(dir / "dribble.truth.json")) GTEST_SKIP() << "../shared absent: no synthetic clips";
-  for (const char* name : {"dribble", "byebye", "jump", "walk-across"}) {
+  // Measured PA-MPJPE (fifteenth session), bounded at 1.2 x.
+  struct Clip { const char* name; double measured_pa_m; };
+  for (const auto& [name, measured_pa_m] : {Clip{"dribble", 0.0357}, Clip{"byebye", 0.0202}, Clip{"jump", 0.0808},
+                                            Clip{"walk-across", 0.0397}}) {
     std::ifstream in(dir / (std::string(name) + ".truth.json"));
     if (!in) continue;
     const nlohmann::json truth = nlohmann::json::parse(in);
@@ -544,10 +546,7 @@ TEST(Lift, SharedClipsFromTruth2D) {
                     scale.bone_length_m[j], true_l, abs_err, sign_wrong, sign_checked);
       }
     }
-    // Bounds: the PA-MPJPE measured in the fifteenth session plus ~20 % (docs/depth-and-tracking.md).
-    const std::map<std::string, double> measured_m = {
-        {"dribble", 0.0357}, {"byebye", 0.0202}, {"jump", 0.0808}, {"walk-across", 0.0397}};
-    EXPECT_LT(pa, 1.2 * measured_m.at(name)) << name;
+    EXPECT_LT(pa, 1.2 * measured_pa_m) << name;
     // Depth recovery must help: better than the same x, y with z = 0, and the sign rules better than the
     // paper's unsigned |dz|.
     EXPECT_LT(pa, 0.9 * pa_flat) << name;

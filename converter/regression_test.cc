@@ -3,8 +3,8 @@
 // Each bound is the level measured when the test was written plus a stated margin, so a change that makes
 // the tracker clearly worse fails here before it shows in the report. Depth recovery moves these clips'
 // PA-MPJPE by only 4-6 %, inside that margin, so the first two clips must also beat their own joints
-// with every z = 0. When a
-// change makes a clip better, lower its bound (and update the measured value in the comment).
+// with every z = 0. When a change makes a clip better, lower its bound (and update the measured value in
+// the comment).
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -127,8 +127,10 @@ TEST(AccuracyRegression, OrthographicFrontalWalk) {
   // Measured: 2D mean 1.39 %, p95 3.76 %, PA-MPJPE 71.0 mm (first frame 3.78 %, MPJPE 107.1 mm). Until
   // synth dropped CMU's leading T-pose frame, the clip snapped out of it: 2.50 %, 9.40 %, 98.8 mm.
   // With every z = 0 (fifteenth session): PA-MPJPE 74.3 mm (0.956 of it), MPJPE 109.6 mm; every z negated,
-  // 78.7 mm. The PA-MPJPE bound alone lets both through, so depth must also beat z = 0.
-  ExpectWithin(synth, {.err2d_mean_pct = 1.65, .err2d_p95_pct = 4.6, .pa_mpjpe_mm = 86, .pa_mpjpe_share_of_flat = 0.98});
+  // 78.7 mm (1.06 of it). The PA-MPJPE bound alone lets both through, so depth must also buy at least 2 %
+  // over z = 0 (it buys 4.4 %; no depth gives 1, a wrong sign more).
+  ExpectWithin(synth, {.err2d_mean_pct = 1.65, .err2d_p95_pct = 4.6, .pa_mpjpe_mm = 86,
+                       .pa_mpjpe_share_of_flat = 0.98});
 }
 
 TEST(AccuracyRegression, PerspectiveYawedWalkWithRaisedArms) {
@@ -140,8 +142,10 @@ TEST(AccuracyRegression, PerspectiveYawedWalkWithRaisedArms) {
   synth.seed = 7;
   // Measured: 2D mean 1.68 %, p95 3.91 %, PA-MPJPE 73.0 mm (first frame 3.26 %, MPJPE 105.2 mm; ninth
   // session, with the elbow pull and the two-bound placement; before, 1.70 %, 3.95 %, 74.5 mm); with the
-  // T-pose snap 3.06 %, 10.80 %, 114.9 mm. With every z = 0: 77.7 mm (0.940 of it), MPJPE 109.3 mm.
-  ExpectWithin(synth, {.err2d_mean_pct = 2.0, .err2d_p95_pct = 4.7, .pa_mpjpe_mm = 86, .pa_mpjpe_share_of_flat = 0.97});
+  // T-pose snap 3.06 %, 10.80 %, 114.9 mm. With every z = 0: 77.7 mm (0.940 of it), MPJPE 109.3 mm;
+  // every z negated, 86.2 mm (1.11). Depth must buy at least 3 % (it buys 6.0 %).
+  ExpectWithin(synth, {.err2d_mean_pct = 2.0, .err2d_p95_pct = 4.7, .pa_mpjpe_mm = 86,
+                       .pa_mpjpe_share_of_flat = 0.97});
 }
 
 // The take turning about the vertical by a yaw of 0 until frame `from`, growing evenly to `turn_deg` over

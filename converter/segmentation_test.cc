@@ -1,5 +1,7 @@
 #include "converter/segmentation.h"
 
+#include <algorithm>
+#include <cstdio>
 #include <random>
 
 #include <gtest/gtest.h>

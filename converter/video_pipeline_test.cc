@@ -138,7 +138,8 @@ TEST_F(VideoPipeline, MarchingFigureIsTrackedAndLifted) {
   const auto world = AllJointPositions(take_.skeleton, take_.animation);
   for (int f = 0; f < frames; ++f) EXPECT_NEAR(world[f * kJointCount + kAbdomen].z, 0, 1e-5);
   EXPECT_LT(scores_.pa_mpjpe_mm, 55);
-  // Depth recovery must help: the same joints with every z = 0 score worse (every z negated: 78.7 mm).
+  // Depth recovery must help: the same joints with every z = 0 score worse (every z negated, as a mutation
+  // of the lift: 78.7 mm).
   auto flat = Evaluate(clip_.truth, WithFlatDepth(ResultOf(report_)));
   ASSERT_TRUE(flat) << flat.error().message;
   std::printf("with z = 0: PA-MPJPE %.1f mm, MPJPE %.1f mm\n", flat->pa_mpjpe_mm, flat->mpjpe_mm);
@@ -222,7 +223,9 @@ TEST_F(VideoPipeline, PersonLostMidClipIsHeldWarnedAndReacquired) {
       error_px += cv::norm(cv::Point2d(report_.poses_2d[f].joint_in_image_px[j]) - truth), ++count;
     }
   }
-  EXPECT_LT(error_px / count / std::max(synth.width_px, synth.height_px) * 100, 1.0);
+  const double last_frames_pct = error_px / count / std::max(synth.width_px, synth.height_px) * 100;
+  std::printf("measured: last 15 frames' 2D error %.2f %%\n", last_frames_pct);
+  EXPECT_LT(last_frames_pct, 1.0);
 }
 
 // A live stream is read once: no background sampled ahead, no scan for the first frame through a second
@@ -255,7 +258,9 @@ TEST_F(VideoPipeline, LiveStreamFindsItsFirstFrameInOnePass) {
     }
   }
   // Measured 0.63 %; the first tracked pose held through the clip scores 1.03 %.
-  EXPECT_LT(error_px / count / std::max(synth.width_px, synth.height_px) * 100, 0.8);
+  const double after_pct = error_px / count / std::max(synth.width_px, synth.height_px) * 100;
+  std::printf("measured: 2D error from frame %d on %.2f %%\n", kHidden, after_pct);
+  EXPECT_LT(after_pct, 0.8);
 }
 
 TEST(VideoPipelineErrors, RefusesMissingAndTooShortInput) {

@@ -23,6 +23,9 @@ using namespace body;
 void InsertJointAbove(Take* take, int child, const std::string& name, float share) {
   Skeleton& s = take->skeleton;
   Animation& a = take->animation;
+  // Per-joint translations and an image track would need the same insertion; the takes here have neither.
+  ASSERT_TRUE(a.local_translations_m.empty());
+  ASSERT_FALSE(take->image.has_value());
   const int old_count = s.JointCount();
   for (int16_t& p : s.parents) p += p >= child;
   s.names.insert(s.names.begin() + child, name);
@@ -80,9 +83,9 @@ TEST(Retarget, BodyModelPositionsFollowTheSourceJoints) {
   ASSERT_TRUE(source.Validate());
   const auto truth = AllJointPositions(source.skeleton, source.animation);
   const int count = source.skeleton.JointCount();
-  const std::pair<Joint, const char*> checked[] = {{kLeftWrist, "mixamorig:LeftHand"}, {kRightKnee, "mixamorig:RightLeg"},
-                                                   {kNeck, "mixamorig:Neck"}, {kLeftShoulder, "mixamorig:LeftArm"},
-                                                   {kChest, "mixamorig:Spine1"}};
+  const std::pair<Joint, const char*> checked[] = {
+      {kLeftWrist, "mixamorig:LeftHand"}, {kRightKnee, "mixamorig:RightLeg"}, {kNeck, "mixamorig:Neck"},
+      {kLeftShoulder, "mixamorig:LeftArm"}, {kChest, "mixamorig:Spine1"}};
   for (int f = 0; f < 30; ++f) {
     for (const auto& [j, name] : checked) {
       const int source_joint = source.skeleton.Find(name);
@@ -93,12 +96,15 @@ TEST(Retarget, BodyModelPositionsFollowTheSourceJoints) {
   // The inserted joints keep the body's positions: the same take without them maps to the same points.
   const auto plain = BodyModelPositions(testing::SmoothRandomBodyTake(30, 0.8, 9));
   ASSERT_TRUE(plain);
-  for (size_t i = 0; i < plain->size(); ++i) EXPECT_NEAR(glm::distance((*plain)[i], (*mapped)[i]), 0, 1e-5) << i;
+  for (size_t i = 0; i < plain->size(); ++i) {
+    EXPECT_NEAR(glm::distance((*plain)[i], (*mapped)[i]), 0, 1e-5) << i;
+  }
 }
 
 TEST(Retarget, RetargetedTakeReproducesLimbPositions) {
   const Take source = MixamoLike(testing::SmoothRandomBodyTake(40, 0.6, 4));
   const auto mapped = BodyModelPositions(source);
+  ASSERT_TRUE(mapped);
   const auto retargeted = RetargetToBodyModel(source);
   ASSERT_TRUE(retargeted);
   ASSERT_TRUE(IsBodyModel(retargeted->skeleton));
@@ -106,9 +112,11 @@ TEST(Retarget, RetargetedTakeReproducesLimbPositions) {
   EXPECT_NEAR(retargeted->subject_height_m, 1.75, 0.1);
   const auto back = AllJointPositions(retargeted->skeleton, retargeted->animation);
   // Limbs hang off the torso, so their accuracy depends on how rigid the derived torso is: measured 3.5 mm
-  // (fifteenth session), bounded at 5 (it was 2 cm).
+  // (fifteenth session), bounded at 5 mm.
   double worst_m = 0;
-  for (size_t i = 0; i < back.size(); ++i) worst_m = std::max(worst_m, static_cast<double>(glm::distance(back[i], (*mapped)[i])));
+  for (size_t i = 0; i < back.size(); ++i) {
+    worst_m = std::max(worst_m, static_cast<double>(glm::distance(back[i], (*mapped)[i])));
+  }
   std::printf("worst joint %.1f mm off\n", 1e3 * worst_m);
   EXPECT_LT(worst_m, 0.005);
 }
