@@ -84,6 +84,7 @@ Expected<Take> ReadVideo(const ConvertOptions& options) {
   if (options.smoothing == "none") video.smoothing.method = SmoothingMethod::kNone;
   if (options.smoothing == "oneeuro") video.smoothing.method = SmoothingMethod::kOneEuro;
   if (options.smoothing == "butterworth") video.smoothing.method = SmoothingMethod::kButterworth;
+  if (options.smooth_cutoff_hz) video.smoothing.cutoff_hz = *options.smooth_cutoff_hz;
   VideoConvertReport report;
   Expected<Take> take = ConvertVideo(video, &report);
   if (!take) return take;
@@ -118,6 +119,14 @@ Status ConvertOptions::Check() const {
   if (metres_per_unit < 0 || !std::isfinite(metres_per_unit)) return MakeError(ErrorKind::kUsage, "--input-scale must be positive");
   if (smoothing != "butterworth" && smoothing != "oneeuro" && smoothing != "none") {
     return MakeError(ErrorKind::kUsage, "--smooth must be butterworth, oneeuro or none");
+  }
+  if (smooth_cutoff_hz) {
+    if (smoothing != "butterworth") {
+      return MakeError(ErrorKind::kUsage, "--smooth-cutoff is the Butterworth filter's; it needs --smooth butterworth");
+    }
+    if (!(*smooth_cutoff_hz > 0 && *smooth_cutoff_hz <= 1000)) {
+      return MakeError(ErrorKind::kUsage, "--smooth-cutoff must be in (0, 1000] Hz");
+    }
   }
   if (facing != "auto" && facing != "front" && facing != "back") {
     return MakeError(ErrorKind::kUsage, "--facing must be front, back or auto");
@@ -178,6 +187,8 @@ void AddConvertCommand(CLI::App& app, int* exit_code) {
                   "Video: joint-track smoothing: butterworth (zero-lag, offline), oneeuro (streaming) or none")
       ->check(CLI::IsMember({"butterworth", "oneeuro", "none"}))
       ->capture_default_str();
+  cmd->add_option("--smooth-cutoff", convert->smooth_cutoff_hz,
+                  "Video, butterworth: the filter's cutoff in Hz (default 6; at or above half the frame rate: none)");
   cmd->callback([convert, exit_code] {
     const Status status = RunConvert(*convert);
     if (!status) std::fprintf(stderr, "vid2rig: %s\n", status.error().message.c_str());

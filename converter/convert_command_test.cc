@@ -1,5 +1,8 @@
 #include "converter/convert_command.h"
 
+#include <cmath>
+#include <string>
+
 #include <gtest/gtest.h>
 
 #include "exporters/registry.h"
@@ -73,6 +76,19 @@ TEST(Convert, OptionsCheck) {
   options.subject_height_m = 1.75;
   options.facing = "sideways";
   EXPECT_FALSE(options.Check());
+  options.facing = "auto";
+  options.smooth_cutoff_hz = 8;
+  EXPECT_TRUE(options.Check());
+  for (const double bad_hz : {0.0, -1.0, std::nan(""), 1e4}) {
+    options.smooth_cutoff_hz = bad_hz;
+    EXPECT_FALSE(options.Check()) << bad_hz;
+  }
+  options.smooth_cutoff_hz = 8;
+  options.smoothing = "oneeuro";  // the cutoff is the Butterworth filter's
+  const Status status = options.Check();
+  ASSERT_FALSE(status);
+  EXPECT_EQ(status.error().kind, ErrorKind::kUsage);
+  EXPECT_NE(status.error().message.find("--smooth butterworth"), std::string::npos) << status.error().message;
 }
 
 TEST(Convert, BodyModelRetargetGivesTheContractSkeleton) {
