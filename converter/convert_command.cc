@@ -124,8 +124,9 @@ Status ConvertOptions::Check() const {
     if (smoothing != "butterworth") {
       return MakeError(ErrorKind::kUsage, "--smooth-cutoff is the Butterworth filter's; it needs --smooth butterworth");
     }
-    if (!(*smooth_cutoff_hz > 0 && *smooth_cutoff_hz <= 1000)) {
-      return MakeError(ErrorKind::kUsage, "--smooth-cutoff must be in (0, 1000] Hz");
+    // Below 0.1 Hz a filter's memory outlasts any clip; above a third of the frame rate it filters nothing.
+    if (!(*smooth_cutoff_hz >= 0.1 && *smooth_cutoff_hz <= 400)) {
+      return MakeError(ErrorKind::kUsage, fmt::format("--smooth-cutoff {} Hz must be within 0.1-400 Hz", *smooth_cutoff_hz));
     }
   }
   if (facing != "auto" && facing != "front" && facing != "back") {
@@ -188,7 +189,7 @@ void AddConvertCommand(CLI::App& app, int* exit_code) {
       ->check(CLI::IsMember({"butterworth", "oneeuro", "none"}))
       ->capture_default_str();
   cmd->add_option("--smooth-cutoff", convert->smooth_cutoff_hz,
-                  "Video, butterworth: the filter's cutoff in Hz (default 6; at or above half the frame rate: none)");
+                  "Video, butterworth: the filter's cutoff in Hz, 0.1-400 (default 6; none above ~0.39 x the frame rate)");
   cmd->callback([convert, exit_code] {
     const Status status = RunConvert(*convert);
     if (!status) std::fprintf(stderr, "vid2rig: %s\n", status.error().message.c_str());

@@ -24,8 +24,8 @@ struct ConvertOptions {
   std::string facing = "auto";       // video: front | back | auto
   std::string background_path;       // video: clean background plate
   std::string smoothing = "butterworth";  // video: butterworth | oneeuro | none
-  // Video, butterworth: the zero-lag filter's -3 dB cutoff, Hz (unset: SmoothingOptions' 6 Hz). Faster
-  // motion keeps more of itself with a higher one, at the price of more tracking jitter.
+  // Video, butterworth: the zero-lag filter's -3 dB cutoff, Hz, 0.1-400 (unset: SmoothingOptions' 6 Hz).
+  // Faster motion keeps more of itself with a higher one, at the price of more tracking jitter.
   std::optional<double> smooth_cutoff_hz;
   int64_t max_frames = 1'000'000;    // video: refuse to read more frames than this
   int max_dimension_px = 8192;       // video: refuse frames wider or taller than this

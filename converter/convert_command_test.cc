@@ -1,12 +1,18 @@
 #include "converter/convert_command.h"
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <optional>
 #include <string>
 
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
 
+#include "converter/commands.h"
 #include "exporters/registry.h"
 #include "exporters/test_files.h"
 #include "skeleton/body_model.h"
@@ -82,7 +88,11 @@ TEST(Convert, OptionsCheck) {
   options.facing = "auto";
   options.smooth_cutoff_hz = 8;
   EXPECT_TRUE(options.Check());
-  for (const double bad_hz : {0.0, -1.0, std::nan(""), 1e4}) {
+  for (const double good_hz : {0.1, 400.0}) {
+    options.smooth_cutoff_hz = good_hz;
+    EXPECT_TRUE(options.Check()) << good_hz;
+  }
+  for (const double bad_hz : {0.0, -1.0, 1e-9, 0.05, 401.0, std::nan(""), double{INFINITY}}) {
     options.smooth_cutoff_hz = bad_hz;
     EXPECT_FALSE(options.Check()) << bad_hz;
   }
@@ -94,16 +104,42 @@ TEST(Convert, OptionsCheck) {
   EXPECT_NE(status.error().message.find("--smooth butterworth"), std::string::npos) << status.error().message;
 }
 
-// --smooth-cutoff reaches the filter: the bundled sample converted at 2 Hz moves more smoothly than at the
-// default 6 Hz (mean joint acceleration in the written BVH, m/frame^2: measured 3.61 against 2.44 mm, 0.68
-// of it; the same cutoff both times would give 1).
+// --smooth-cutoff is a command-line option, checked like the others.
+TEST(Convert, SmoothCutoffIsACommandLineOption) {
+  testing::ScratchFolder folder;
+  const std::string input = MakeInput(folder).string(), output = (folder / "out.bvh").string();
+  const auto exit_code_of = [&](const std::string& extra) {
+    CLI::App app;
+    int exit_code = -1;
+    AddConvertCommand(app, &exit_code);
+    try {
+      app.parse("convert " + input + " -o " + output + " " + extra);
+    } catch (const CLI::ParseError&) {
+      return -2;
+    }
+    return exit_code;
+  };
+  EXPECT_EQ(exit_code_of("--smooth-cutoff 3"), 0);  // checked, then unused: the input is mocap
+  EXPECT_EQ(exit_code_of("--smooth-cutoff 0.01"), 2);
+  EXPECT_EQ(exit_code_of("--smooth oneeuro --smooth-cutoff 3"), 2);
+  EXPECT_EQ(exit_code_of("--smooth oneeuro"), 0);
+}
+
+// --smooth-cutoff reaches the filter: the bundled sample's first 30 frames converted at 2 Hz move more
+// smoothly than at the default 6 Hz (mean joint acceleration in the written BVH; the same cutoff both times
+// would give a ratio of 1).
 TEST(Convert, SmoothCutoffReachesTheFilter) {
   const std::filesystem::path samples = std::filesystem::path(VID2RIG_SOURCE_DIR) / "samples";
   if (!std::filesystem::exists(samples / "walk.mp4")) GTEST_SKIP() << "samples/walk.mp4 absent";
   testing::ScratchFolder folder;
+  cv::VideoCapture video((samples / "walk.mp4").string());
+  cv::Mat frame;
+  for (int f = 0; f < 30 && video.read(frame); ++f) cv::imwrite(fmt::format("{}/{:04d}.png", folder.path().string(), f), frame);
+  ASSERT_TRUE(std::filesystem::exists(folder / "0029.png"));
   const auto mean_acceleration_m = [&](std::optional<double> cutoff_hz, const std::string& name) {
     ConvertOptions options;
-    options.input = (samples / "walk.mp4").string();
+    options.input = (folder / "%04d.png").string();
+    options.fps = 30;
     options.background_path = (samples / "walk.background.png").string();
     options.outputs = {(folder / name).string()};
     options.smooth_cutoff_hz = cutoff_hz;
@@ -124,7 +160,8 @@ TEST(Convert, SmoothCutoffReachesTheFilter) {
   };
   const double default_m = mean_acceleration_m(std::nullopt, "default.bvh");
   const double low_m = mean_acceleration_m(2.0, "low.bvh");
-  std::printf("mean joint acceleration: default %.2f mm/frame^2, 2 Hz %.2f\n", 1e3 * default_m, 1e3 * low_m);
+  std::printf("mean joint acceleration: default %.2f mm/frame^2, 2 Hz %.2f (ratio %.2f)\n", 1e3 * default_m,
+              1e3 * low_m, low_m / default_m);
   ASSERT_GT(default_m, 0);
   EXPECT_LT(low_m, 0.8 * default_m);
 }

@@ -45,15 +45,19 @@ Biquad ButterworthLowPass(double cutoff_hz, double fps) {
   return f;
 }
 
+// Two passes lower the -3 dB point, so the design cutoff is the one asked for divided by this (Winter's
+// correction, (sqrt(2) - 1)^(1/4) = 0.802) to put the combined -3 dB point where asked.
+double WinterFactor() { return std::pow(std::sqrt(2.0) - 1, 0.25); }
+
 // The biomechanics "4th-order zero-lag Butterworth" (Winter): a 2nd-order filter run forward and backward.
-// Two passes lower the -3 dB point, so the design cutoff is raised by Winter's correction
-// 1 / (sqrt(2) - 1)^(1/4) to put the combined -3 dB point at cutoff_hz.
+
 void ZeroLagButterworth(std::vector<double>* values, double fps, double cutoff_hz) {
   const int n = static_cast<int>(values->size());
-  const double design_hz = cutoff_hz / std::pow(std::sqrt(2.0) - 1, 0.25);
-  if (n < 4 || design_hz >= 0.49 * fps) return;
-  // Odd reflection at both ends, as scipy's filtfilt, so the ends keep their value and slope.
-  const int pad = std::min(n - 1, 3 * static_cast<int>(std::ceil(fps / cutoff_hz)));
+  if (n < 4 || cutoff_hz >= ButterworthMaxCutoffHz(fps)) return;
+  const double design_hz = cutoff_hz / WinterFactor();
+  // Odd reflection at both ends, as scipy's filtfilt, so the ends keep their value and slope. In double
+  // before the cast: fps / cutoff_hz overflows an int for a tiny cutoff.
+  const int pad = static_cast<int>(std::min<double>(n - 1, 3 * std::ceil(fps / cutoff_hz)));
   std::vector<double> padded;
   padded.reserve(n + 2 * pad);
   const double first = values->front(), last = values->back();
@@ -98,6 +102,8 @@ void SmoothEach(std::vector<PoseT>* poses, int axes, double fps, const Smoothing
 }
 
 }  // namespace
+
+double ButterworthMaxCutoffHz(double fps) { return 0.49 * fps * WinterFactor(); }
 
 void SmoothSeries(std::vector<double>* values, double fps, const SmoothingOptions& options) {
   if (fps <= 0) return;

@@ -17,7 +17,12 @@ struct SmoothingOptions {
   bool Check() const;
 };
 
-// In place, every joint coordinate as its own series. A cutoff at or above Nyquist leaves data unchanged.
+// The zero-lag Butterworth's cutoffs below this filter at this frame rate: its design cutoff (cutoff_hz
+// raised by Winter's correction, x 1.25) must stay under Nyquist, so about 0.39 x fps, in Hz.
+double ButterworthMaxCutoffHz(double fps);
+
+// In place, every joint coordinate as its own series. A Butterworth cutoff at or over
+// ButterworthMaxCutoffHz leaves the data unchanged.
 void SmoothPoses2D(std::vector<Pose2D>* poses, double fps, const SmoothingOptions& options);
 void SmoothPoses3D(std::vector<Pose3D>* poses, double fps, const SmoothingOptions& options);
 

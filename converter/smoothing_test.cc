@@ -55,6 +55,29 @@ TEST(Smoothing, ButterworthCutsAtTheCutoff) {
   EXPECT_NEAR(peak, std::sqrt(0.5), 0.03);
 }
 
+// Above about 0.39 x the frame rate the design cutoff reaches Nyquist and the filter leaves the data as is.
+TEST(Smoothing, ButterworthFiltersOnlyUnderItsMaximumCutoff) {
+  EXPECT_NEAR(ButterworthMaxCutoffHz(30), 11.79, 0.01);
+  std::vector<double> noisy;
+  for (int i = 0; i < 120; ++i) noisy.push_back(std::sin(0.1 * i) + (i % 2 ? 0.3 : -0.3));
+  SmoothingOptions options;
+  for (const double cutoff_hz : {11.7, 11.8}) {
+    options.cutoff_hz = cutoff_hz;
+    std::vector<double> smoothed = noisy;
+    SmoothSeries(&smoothed, 30, options);
+    if (cutoff_hz < ButterworthMaxCutoffHz(30)) {
+      EXPECT_NE(smoothed, noisy) << cutoff_hz;
+    } else {
+      EXPECT_EQ(smoothed, noisy) << cutoff_hz;
+    }
+  }
+  // A tiny cutoff is safe (its reflection padding is clamped to the series).
+  options.cutoff_hz = 1e-9;
+  std::vector<double> flat = noisy;
+  SmoothSeries(&flat, 30, options);
+  for (double v : flat) EXPECT_TRUE(std::isfinite(v));
+}
+
 TEST(Smoothing, ButterworthKeepsConstantsAndRamps) {
   std::vector<double> constant(50, 3.5), ramp(50);
   for (int i = 0; i < 50; ++i) ramp[i] = 0.1 * i - 1;

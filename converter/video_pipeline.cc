@@ -273,6 +273,12 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
   report->frames = static_cast<int>(poses.size());
 
   const double fps = options.video.fps_override > 0 ? options.video.fps_override : source->fps();
+  if (options.smoothing.method == SmoothingMethod::kButterworth &&
+      options.smoothing.cutoff_hz >= ButterworthMaxCutoffHz(fps)) {
+    report->warnings.push_back(fmt::format("the joint tracks are not smoothed: a cutoff of {} Hz is too high for {:.4g} fps "
+                                           "(the filter needs one under {:.3g} Hz)",
+                                           options.smoothing.cutoff_hz, fps, ButterworthMaxCutoffHz(fps)));
+  }
   SmoothPoses2D(&poses, fps, options.smoothing);
   const BodyScale scale = EstimateBodyScale(poses, options.subject_height_m, first_frame);
   Expected<std::vector<Pose3D>> lifted = LiftSequence(poses, fps, scale, report->facing, options.lift);
