@@ -124,7 +124,8 @@ Status ConvertOptions::Check() const {
     if (smoothing != "butterworth") {
       return MakeError(ErrorKind::kUsage, "--smooth-cutoff is the Butterworth filter's; it needs --smooth butterworth");
     }
-    // Below 0.1 Hz a filter's memory outlasts any clip; above a third of the frame rate it filters nothing.
+    // Below 0.1 Hz a filter's memory outlasts any clip; above about 0.39 x the frame rate it filters nothing
+    // (ButterworthMaxCutoffHz), which at --fps's limit of 1000 is about 393 Hz.
     if (!(*smooth_cutoff_hz >= 0.1 && *smooth_cutoff_hz <= 400)) {
       return MakeError(ErrorKind::kUsage, fmt::format("--smooth-cutoff {} Hz must be within 0.1-400 Hz", *smooth_cutoff_hz));
     }

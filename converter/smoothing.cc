@@ -50,7 +50,6 @@ Biquad ButterworthLowPass(double cutoff_hz, double fps) {
 double WinterFactor() { return std::pow(std::sqrt(2.0) - 1, 0.25); }
 
 // The biomechanics "4th-order zero-lag Butterworth" (Winter): a 2nd-order filter run forward and backward.
-
 void ZeroLagButterworth(std::vector<double>* values, double fps, double cutoff_hz) {
   const int n = static_cast<int>(values->size());
   if (n < 4 || cutoff_hz >= ButterworthMaxCutoffHz(fps)) return;
