@@ -1,8 +1,11 @@
 #include "converter/convert_command.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <span>
+#include <string_view>
 #include <filesystem>
 
 #include <fmt/format.h>
@@ -19,13 +22,8 @@ namespace fs = std::filesystem;
 namespace {
 
 // Every output with the exporter that will write it, resolved before any work is done.
-struct PlannedOutput {
-  fs::path path;
-  const ExporterEntry* exporter;
-};
-
-Expected<std::vector<PlannedOutput>> PlanOutputs(const ConvertOptions& options) {
-  std::vector<PlannedOutput> plan;
+Expected<std::vector<ExportTarget>> PlanOutputs(const ConvertOptions& options) {
+  std::vector<ExportTarget> plan;
   for (const std::string& output : options.outputs) {
     const fs::path path(output);
     const ExporterEntry* exporter = FindExporterByExtension(path.extension().string());
@@ -33,9 +31,9 @@ Expected<std::vector<PlannedOutput>> PlanOutputs(const ConvertOptions& options) 
       return MakeError(ErrorKind::kUsage, fmt::format("{}: unknown output format '{}' (use .bvh, .glb, .gltf, .fbx or .json)",
                                                       output, path.extension().string()));
     }
-    plan.push_back({path, exporter});
+    plan.push_back({exporter, path});
   }
-  if (!options.joints_path.empty()) plan.push_back({fs::path(options.joints_path), FindExporter("joints")});
+  if (!options.joints_path.empty()) plan.push_back({FindExporter("joints"), fs::path(options.joints_path)});
   for (size_t i = 0; i < plan.size(); ++i) {
     for (size_t k = 0; k < i; ++k) {
       if (SameFile(plan[i].path, plan[k].path)) {
@@ -113,10 +111,18 @@ Status ConvertOptions::Check() const {
   if (!(subject_height_m >= 0.5 && subject_height_m <= 2.6)) {
     return MakeError(ErrorKind::kUsage, fmt::format("--subject-height {} m is not a human height (0.5-2.6 m)", subject_height_m));
   }
-  if (fps < 0 || fps > 1000 || !std::isfinite(fps)) return MakeError(ErrorKind::kUsage, "--fps must be in 0..1000");
+  const auto typed = [this](std::string_view option) { return std::find(given.begin(), given.end(), option) != given.end(); };
+  if (fps != 0 || typed("--fps")) {
+    if (auto status = CheckFpsOption(fps); !status) return status;
+  }
   if (max_frames < 2) return MakeError(ErrorKind::kUsage, "--max-frames must be at least 2");
   if (max_dimension_px < 16) return MakeError(ErrorKind::kUsage, "--max-size must be at least 16 pixels");
-  if (metres_per_unit < 0 || !std::isfinite(metres_per_unit)) return MakeError(ErrorKind::kUsage, "--input-scale must be positive");
+  if (metres_per_unit < 0 || !std::isfinite(metres_per_unit) || (typed("--input-scale") && metres_per_unit == 0)) {
+    return MakeError(ErrorKind::kUsage, fmt::format("--input-scale {} must be positive (metres per file unit)", metres_per_unit));
+  }
+  if (!joints_path.empty() && FindExporterByExtension(fs::path(joints_path).extension().string()) != FindExporter("joints")) {
+    return MakeError(ErrorKind::kUsage, fmt::format("--joints {}: the joints file is JSON and must end in .json", joints_path));
+  }
   if (smoothing != "butterworth" && smoothing != "oneeuro" && smoothing != "none") {
     return MakeError(ErrorKind::kUsage, "--smooth must be butterworth, oneeuro or none");
   }
@@ -133,12 +139,25 @@ Status ConvertOptions::Check() const {
   if (facing != "auto" && facing != "front" && facing != "back") {
     return MakeError(ErrorKind::kUsage, "--facing must be front, back or auto");
   }
+  // An option the input's kind does not read is refused rather than ignored: a user who gives a plate or a
+  // unit scale expects it to change the result.
+  constexpr std::string_view kVideoOnly[] = {"--facing", "--background", "--max-frames", "--max-size",
+                                             "--live", "--smooth", "--smooth-cutoff"};
+  constexpr std::string_view kMocapOnly[] = {"--input-scale", "--keep-up-axis", "--body-model"};
+  const bool mocap = IsMocapPath(input);
+  for (std::string_view option : mocap ? std::span<const std::string_view>(kVideoOnly) : std::span<const std::string_view>(kMocapOnly)) {
+    if (typed(option)) {
+      return MakeError(ErrorKind::kUsage, fmt::format("{} applies to {} input only, and {} is {}", option,
+                                                      mocap ? "video" : "mocap (.bvh .glb .gltf .json)", input,
+                                                      mocap ? "a mocap file" : "a video"));
+    }
+  }
   return {};
 }
 
 Status RunConvert(const ConvertOptions& options) {
   if (auto status = options.Check(); !status) return status;
-  Expected<std::vector<PlannedOutput>> plan = PlanOutputs(options);
+  Expected<std::vector<ExportTarget>> plan = PlanOutputs(options);
   if (!plan) return std::unexpected(plan.error());
   Expected<Take> take = IsMocapPath(options.input) ? ReadMocap(options) : ReadVideo(options);
   if (!take) return std::unexpected(take.error());
@@ -150,12 +169,8 @@ Status RunConvert(const ConvertOptions& options) {
   ExportOptions export_options;
   export_options.body_mesh = options.body_mesh;
   export_options.blender_path = options.blender_path;
-  for (const PlannedOutput& output : *plan) {
-    if (auto status = ExportFile(*output.exporter, *take, export_options, output.path); !status) {
-      return std::unexpected(WithContext(status.error(), output.path.string() + ": "));
-    }
-  }
-  return {};
+  // All outputs or none: a failed FBX export must not leave the run's BVH over the user's old one.
+  return ExportFiles(*plan, *take, export_options);
 }
 
 void AddConvertCommand(CLI::App& app, int* exit_code) {
@@ -163,7 +178,10 @@ void AddConvertCommand(CLI::App& app, int* exit_code) {
   CLI::App* cmd = app.add_subcommand("convert", "Convert a video or a mocap file (.bvh .glb .gltf .json) to rigs");
   cmd->footer(FormatsHelp());
   cmd->add_option("INPUT", convert->input, "Input: a video, .bvh, .glb, .gltf or a joints .json")->required();
-  cmd->add_option("-o,--output", convert->outputs, "Output file; repeat for several. Format from the extension");
+  // One file per -o: a vector option would otherwise take every later word, so `-o out.glb takes/*.bvh`
+  // would turn the inputs into outputs and overwrite them.
+  cmd->add_option("-o,--output", convert->outputs, "Output file; repeat -o for several. Format from the extension")
+      ->allow_extra_args(false);
   cmd->add_option("--joints", convert->joints_path, "Also write the per-frame joints file (JSON) here");
   cmd->add_option("--subject-height", convert->subject_height_m, "Subject's standing height in metres (video scale)")
       ->capture_default_str();
@@ -191,7 +209,10 @@ void AddConvertCommand(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   cmd->add_option("--smooth-cutoff", convert->smooth_cutoff_hz,
                   "Video, butterworth: the filter's cutoff in Hz, 0.1-400 (default 6; none above ~0.39 x the frame rate)");
-  cmd->callback([convert, exit_code] {
+  cmd->callback([convert, cmd, exit_code] {
+    for (const CLI::Option* option : cmd->get_options()) {
+      if (option->count() > 0 && !option->get_lnames().empty()) convert->given.push_back("--" + option->get_lnames()[0]);
+    }
     const Status status = RunConvert(*convert);
     if (!status) std::fprintf(stderr, "vid2rig: %s\n", status.error().message.c_str());
     *exit_code = status ? 0 : ExitCode(status.error().kind);

@@ -15,8 +15,8 @@ struct ConvertOptions {
   std::vector<std::string> outputs;  // one file per -o; the format comes from each extension
   std::string joints_path;           // --joints: also write the joints file here
   double subject_height_m = 1.75;    // metric scale for video; recorded in the joints file
-  double fps = 0;                    // > 0 overrides the input's frame rate
-  double metres_per_unit = 0;        // BVH input: metres per file unit; 0 guesses
+  double fps = 0;                    // > 0 overrides the input's frame rate (0.01-1000 when given)
+  double metres_per_unit = 0;        // BVH input: metres per file unit; 0 guesses (> 0 when given)
   bool fix_up_axis = true;           // BVH input: turn Z-up rigs to Y up
   bool body_mesh = true;             // glTF/FBX: include the skinned body mesh
   bool to_body_model = false;        // mocap input: map onto the 16-joint body model by joint names
@@ -30,6 +30,9 @@ struct ConvertOptions {
   int64_t max_frames = 1'000'000;    // video: refuse to read more frames than this
   int max_dimension_px = 8192;       // video: refuse frames wider or taller than this
   bool live = false;                 // video: read the input once, as a stream (camera:N always is)
+  // The options the user typed ("--background", ...), so that Check() can refuse one the input's kind
+  // would silently ignore (a plate given with a BVH input) and an explicit --fps 0 or --input-scale 0.
+  std::vector<std::string> given;
 
   Status Check() const;
 };

@@ -1,5 +1,6 @@
 #include "converter/convert_command.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -15,6 +16,7 @@
 #include "converter/commands.h"
 #include "exporters/registry.h"
 #include "exporters/test_files.h"
+#include "skeleton/anthropometry.h"
 #include "skeleton/body_model.h"
 #include "skeleton/forward_kinematics.h"
 #include "skeleton/test_util.h"
@@ -104,43 +106,160 @@ TEST(Convert, OptionsCheck) {
   EXPECT_NE(status.error().message.find("--smooth butterworth"), std::string::npos) << status.error().message;
 }
 
-// --smooth-cutoff is a command-line option, checked like the others.
+// The exit code of `vid2rig convert ARGS` parsed by CLI11 as main() does (-2: CLI11 refused the line).
+int ConvertExitCode(const std::string& args) {
+  CLI::App app;
+  int exit_code = -1;
+  AddConvertCommand(app, &exit_code);
+  try {
+    app.parse("convert " + args);
+  } catch (const CLI::ParseError&) {
+    return -2;
+  }
+  return exit_code;
+}
+
+// --smooth-cutoff is a command-line option, checked like the others (deleting it makes CLI11 refuse the
+// line: -2, not the usage code 2 of a value that Check() refuses).
 TEST(Convert, SmoothCutoffIsACommandLineOption) {
   testing::ScratchFolder folder;
   const std::string input = MakeInput(folder).string(), output = (folder / "out.bvh").string();
-  const auto exit_code_of = [&](const std::string& extra) {
-    CLI::App app;
-    int exit_code = -1;
-    AddConvertCommand(app, &exit_code);
-    try {
-      app.parse("convert " + input + " -o " + output + " " + extra);
-    } catch (const CLI::ParseError&) {
-      return -2;
-    }
-    return exit_code;
+  const std::string args = input + " -o " + output + " ";
+  EXPECT_EQ(ConvertExitCode(args + "--smooth-cutoff 3"), 2);  // parsed, then refused: the input is mocap
+  EXPECT_EQ(ConvertExitCode(args + "--smooth-cutoff 0.01"), 2);
+  EXPECT_EQ(ConvertExitCode(args + "--smooth oneeuro --smooth-cutoff 3"), 2);
+  EXPECT_EQ(ConvertExitCode(args + "--no-such-option"), -2);
+  EXPECT_FALSE(std::filesystem::exists(output));
+}
+
+// An option only the other kind of input reads is refused, not silently ignored; so are an explicit
+// --fps 0 or --input-scale 0 (0 is "not given"), and a joints file not named .json.
+TEST(Convert, OptionsTheInputDoesNotReadAreRefused) {
+  ConvertOptions options;
+  options.outputs = {"out.bvh"};
+  options.metres_per_unit = 0.01;  // a typed --input-scale needs a value
+  const auto refused = [&](const std::string& input, const std::string& option) {
+    options.input = input;
+    options.given = {option};
+    const Status status = options.Check();
+    return !status && status.error().kind == ErrorKind::kUsage &&
+           status.error().message.find(option) != std::string::npos;
   };
-  EXPECT_EQ(exit_code_of("--smooth-cutoff 3"), 0);  // checked, then unused: the input is mocap
-  EXPECT_EQ(exit_code_of("--smooth-cutoff 0.01"), 2);
-  EXPECT_EQ(exit_code_of("--smooth oneeuro --smooth-cutoff 3"), 2);
-  EXPECT_EQ(exit_code_of("--smooth oneeuro"), 0);
+  for (const char* video_only : {"--facing", "--background", "--max-frames", "--max-size", "--live", "--smooth",
+                                 "--smooth-cutoff"}) {
+    EXPECT_TRUE(refused("walk.bvh", video_only)) << video_only;
+    EXPECT_FALSE(refused("walk.mp4", video_only)) << video_only;
+  }
+  for (const char* mocap_only : {"--input-scale", "--keep-up-axis", "--body-model"}) {
+    EXPECT_TRUE(refused("walk.mp4", mocap_only)) << mocap_only;
+    EXPECT_FALSE(refused("walk.bvh", mocap_only)) << mocap_only;
+  }
+  EXPECT_FALSE(refused("walk.bvh", "--subject-height"));  // recorded in the joints file of any input
+  // The command line fills `given`: refused before the (missing) input is read, which would be code 3.
+  EXPECT_EQ(ConvertExitCode("missing.bvh -o out.bvh --background plate.png"), 2);
+  EXPECT_EQ(ConvertExitCode("missing.mp4 -o out.bvh --keep-up-axis"), 2);
+  EXPECT_EQ(ConvertExitCode("missing.bvh -o out.bvh"), 3);
+  options.input = "walk.bvh";
+  options.given = {"--fps"};
+  options.fps = 0;
+  EXPECT_FALSE(options.Check());
+  options.fps = 0.001;
+  EXPECT_FALSE(options.Check());
+  options.fps = 24;
+  EXPECT_TRUE(options.Check());
+  options.given = {"--input-scale"};
+  options.fps = 0;
+  options.metres_per_unit = 0;
+  EXPECT_FALSE(options.Check());
+  options.metres_per_unit = 0.01;
+  EXPECT_TRUE(options.Check());
+  options.given.clear();
+  options.joints_path = "joints.bvh";
+  EXPECT_FALSE(options.Check());
+  options.joints_path = "joints.JSON";
+  EXPECT_TRUE(options.Check());
+}
+
+// Each -o takes one file: `-o out.glb takes/*.bvh` once made every take after the first an output,
+// overwritten with the conversion of the last. Now CLI11 refuses the extra words and nothing is written.
+TEST(Convert, EachOutputOptionTakesOneFile) {
+  testing::ScratchFolder folder;
+  const std::string first = MakeInput(folder).string();
+  const auto second = folder / "second.bvh";
+  testing::WriteText(second, testing::ReadText(first));
+  const std::string before = testing::ReadText(first);
+  EXPECT_EQ(ConvertExitCode("-o " + (folder / "out.glb").string() + " " + first + " " + second.string()), -2);
+  EXPECT_EQ(testing::ReadText(first), before);
+  EXPECT_EQ(testing::ReadText(second), before);
+  EXPECT_FALSE(std::filesystem::exists(folder / "out.glb"));
+  EXPECT_EQ(ConvertExitCode(first + " -o " + (folder / "a.bvh").string() + " -o " + (folder / "a.glb").string()), 0);
+  EXPECT_TRUE(std::filesystem::exists(folder / "a.bvh"));
+  EXPECT_TRUE(std::filesystem::exists(folder / "a.glb"));
+}
+
+// One run's outputs are all written or none: an FBX export that fails (Blender exits 1) leaves the older
+// .glb of the same run's name as it was, and no temporary behind.
+TEST(Convert, AFailedOutputKeepsEveryOlderFile) {
+  testing::ScratchFolder folder;
+  ConvertOptions options;
+  options.input = MakeInput(folder);
+  testing::WriteText(folder / "take.glb", "older take");
+  options.outputs = {(folder / "take.glb").string(), (folder / "take.fbx").string()};
+  options.blender_path = "/bin/false";
+  const Status status = RunConvert(options);
+  ASSERT_FALSE(status);
+  EXPECT_EQ(status.error().kind, ErrorKind::kOutput);
+  EXPECT_NE(status.error().message.find("take.fbx"), std::string::npos) << status.error().message;
+  EXPECT_EQ(testing::ReadText(folder / "take.glb"), "older take");
+  EXPECT_FALSE(std::filesystem::exists(folder / "take.fbx"));
+  EXPECT_EQ(testing::FileCount(folder.path()), 2);  // in.bvh and take.glb
+}
+
+// The bundled sample's first `frames` frames as PNGs in `folder`, %04d.png (false if the sample is absent),
+// and the options that convert them as the README does.
+bool WriteSampleFrames(const testing::ScratchFolder& folder, int frames) {
+  cv::VideoCapture video((std::filesystem::path(VID2RIG_SOURCE_DIR) / "samples" / "walk.mp4").string());
+  cv::Mat frame;
+  for (int f = 0; f < frames && video.read(frame); ++f) cv::imwrite(fmt::format("{}/{:04d}.png", folder.path().string(), f), frame);
+  return std::filesystem::exists(folder / fmt::format("{:04d}.png", frames - 1));
+}
+ConvertOptions SampleFramesOptions(const testing::ScratchFolder& folder) {
+  ConvertOptions options;
+  options.input = (folder / "%04d.png").string();
+  options.background_path = (std::filesystem::path(VID2RIG_SOURCE_DIR) / "samples" / "walk.background.png").string();
+  return options;
+}
+
+// The contract's floor (y = 0) is under the first frame's feet: there the lower ankle stands at its height
+// over the sole. The rig fitted to the lifted bones (the clip's median lengths, shortened by depth lost
+// near the image plane) left them 1.7 cm above it on these 30 frames (4 cm on the whole clip) until the
+// pipeline lowered the rig.
+TEST(Convert, TheSampleStandsOnTheFloorAtItsFirstFrame) {
+  testing::ScratchFolder folder;
+  if (!WriteSampleFrames(folder, 30)) GTEST_SKIP() << "samples/walk.mp4 absent";
+  ConvertOptions options = SampleFramesOptions(folder);
+  options.outputs = {(folder / "walk.bvh").string()};
+  ASSERT_TRUE(RunConvert(options));
+  const auto take = ImportFile(folder / "walk.bvh", {});
+  ASSERT_TRUE(take) << take.error().message;
+  const auto joints_in_world_m = AllJointPositions(take->skeleton, take->animation);
+  const auto y_of = [&](const char* name) {  // first frame
+    const auto& names = take->skeleton.names;
+    return joints_in_world_m[std::find(names.begin(), names.end(), name) - names.begin()].y;
+  };
+  const float lower_ankle_m = std::min(y_of("LeftAnkle"), y_of("RightAnkle"));
+  std::printf("first frame's lower ankle: %.4f m\n", lower_ankle_m);
+  EXPECT_NEAR(lower_ankle_m, anthropometry::kAnkle * options.subject_height_m, 2e-3);
 }
 
 // --smooth-cutoff reaches the filter: the bundled sample's first 30 frames converted at 2 Hz move more
 // smoothly than at the default 6 Hz (mean joint acceleration in the written BVH; the same cutoff both times
 // would give a ratio of 1).
 TEST(Convert, SmoothCutoffReachesTheFilter) {
-  const std::filesystem::path samples = std::filesystem::path(VID2RIG_SOURCE_DIR) / "samples";
-  if (!std::filesystem::exists(samples / "walk.mp4")) GTEST_SKIP() << "samples/walk.mp4 absent";
   testing::ScratchFolder folder;
-  cv::VideoCapture video((samples / "walk.mp4").string());
-  cv::Mat frame;
-  for (int f = 0; f < 30 && video.read(frame); ++f) cv::imwrite(fmt::format("{}/{:04d}.png", folder.path().string(), f), frame);
-  ASSERT_TRUE(std::filesystem::exists(folder / "0029.png"));
+  if (!WriteSampleFrames(folder, 30)) GTEST_SKIP() << "samples/walk.mp4 absent";
   const auto mean_acceleration_m = [&](std::optional<double> cutoff_hz, const std::string& name) {
-    ConvertOptions options;
-    options.input = (folder / "%04d.png").string();
-    options.fps = 30;
-    options.background_path = (samples / "walk.background.png").string();
+    ConvertOptions options = SampleFramesOptions(folder);
     options.outputs = {(folder / name).string()};
     options.smooth_cutoff_hz = cutoff_hz;
     EXPECT_TRUE(RunConvert(options));

@@ -1,6 +1,7 @@
 // converter/main.cc — the vid2rig program: the table of subcommands and the mapping of CLI errors.
 #include <cstdio>
 #include <cstdlib>
+#include <string>
 
 #include <CLI/CLI.hpp>
 #include <opencv2/core/utils/logger.hpp>
@@ -34,6 +35,19 @@ int main(int argc, char** argv) {
   AddValidateCommand(app, &exit_code);
   AddSynthCommand(app, &exit_code);
   AddEvalCommand(app, &exit_code);
+  // CLI11 reads an unknown first word as a missing subcommand ("A subcommand is required"): name it.
+  if (argc > 1 && argv[1][0] != '-') {
+    bool known = false;
+    std::string names;
+    for (const CLI::App* command : app.get_subcommands({})) {
+      known = known || command->check_name(argv[1]);
+      names += (names.empty() ? "" : ", ") + command->get_name();
+    }
+    if (!known) {
+      std::fprintf(stderr, "vid2rig: unknown command '%s' (use %s; see vid2rig --help)\n", argv[1], names.c_str());
+      return ExitCode(ErrorKind::kUsage);
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

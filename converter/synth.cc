@@ -1,5 +1,7 @@
 #include "converter/synth.h"
 
+#include "converter/commands.h"
+
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -379,7 +381,7 @@ Status SynthOptions::Check() const {
   if (!(noise_sigma >= 0 && noise_sigma <= 64)) return usage("--noise must be 0-64 levels");
   if (!(arm_angle_deg >= 0 && arm_angle_deg <= 180)) return usage("--arm-angle must be 0-180 degrees");
   if (hold_frames < 0 || blend_frames < 0) return usage("--hold and --blend must not be negative");
-  if (!(fps > 0 && fps <= 1000)) return usage("--fps must be in 0..1000");
+  if (auto status = CheckFpsOption(fps); !status) return status;
   if (max_frames < 0) return usage("--frames must not be negative");
   if (skip_frames < -1) return usage("--skip must be -1 (auto) or more");
   if (!(figure_fill > 0.1 && figure_fill <= 1)) return usage("figure fill must be 0.1-1 of the image height");

@@ -9,6 +9,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "exporters/registry.h"
+
 namespace vid2rig {
 
 struct VideoSource::State {
@@ -73,11 +75,7 @@ Expected<VideoSource> VideoSource::Open(const std::string& uri, const VideoSourc
   state->kind = VideoKindOf(uri);
   state->options = options;
   if (state->kind == VideoKind::kFile) {
-    if (std::FILE* probe = std::fopen(uri.c_str(), "rb")) {
-      std::fclose(probe);
-    } else {
-      return MakeError(ErrorKind::kInput, fmt::format("{}: cannot open the file", uri));
-    }
+    if (auto status = CheckInputFile(uri); !status) return std::unexpected(status.error());
   }
   if (!OpenCapture(uri, state->kind, &state->capture)) {
     return MakeError(ErrorKind::kInput, fmt::format("{}: cannot decode this video (not a video FFmpeg "
@@ -101,7 +99,8 @@ Expected<VideoSource> VideoSource::Open(const std::string& uri, const VideoSourc
     return MakeError(ErrorKind::kInput, fmt::format("{}: frames are {}x{}, larger than the limit of {} px (raise --max-size)", uri,
                                                     state->width, state->height, options.max_dimension_px));
   }
-  const double container_fps = state->capture.get(cv::CAP_PROP_FPS);
+  // An image sequence has no rate of its own (OpenCV reports 1 fps for one).
+  const double container_fps = state->kind == VideoKind::kImageSequence ? 0 : state->capture.get(cv::CAP_PROP_FPS);
   state->fps = options.fps_override > 0 ? options.fps_override
                : (std::isfinite(container_fps) && container_fps > 0 && container_fps < 1000) ? container_fps
                                                                                              : kDefaultFps;

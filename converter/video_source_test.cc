@@ -122,6 +122,7 @@ TEST(VideoSource, ReadsAnImageSequence) {
   std::vector<int> indices;
   while (video->Read(&frame)) indices.push_back(IndexOf(frame));
   EXPECT_EQ(indices, (std::vector<int>{0, 1, 2, 3, 4, 5}));
+  EXPECT_EQ(video->fps(), 30);  // a sequence has no rate of its own (OpenCV reports 1 fps)
   fs::remove_all(dir);
 }
 

@@ -68,8 +68,9 @@ Status WriteFbx(const Take& take, const ExportOptions& options, std::ostream& ou
   if (!exit_code) return std::unexpected(exit_code.error());
   std::error_code ec;
   if (*exit_code != 0 || !fs::exists(fbx, ec) || fs::file_size(fbx, ec) == 0) {
-    return MakeError(ErrorKind::kOutput, fmt::format("FBX export: Blender failed (exit {}): {}", *exit_code,
-                                                     LastErrorLine(log)));
+    const std::string why = LastErrorLine(log);
+    return MakeError(ErrorKind::kOutput, fmt::format("FBX export: Blender failed (exit {}){}", *exit_code,
+                                                     why.empty() ? std::string(" and printed nothing") : ": " + why));
   }
   std::ifstream in(fbx, std::ios::binary);
   out << in.rdbuf();

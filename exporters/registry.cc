@@ -6,6 +6,7 @@
 #include <sstream>
 #include <string>
 #include <system_error>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -69,21 +70,46 @@ const ImporterEntry* FindImporterByExtension(std::string_view extension) {
   return FindBy(Importers(), &ImporterEntry::extension, NormalizedExtension(extension));
 }
 
+Status ExportFiles(std::span<const ExportTarget> targets, const Take& take, const ExportOptions& options) {
+  std::vector<std::filesystem::path> paths;
+  for (const ExportTarget& target : targets) paths.push_back(target.path);
+  return WriteAtomically(paths, [&](std::span<const std::filesystem::path> temporaries) -> Status {
+    for (size_t i = 0; i < targets.size(); ++i) {
+      const std::filesystem::path& path = targets[i].path;
+      std::ofstream out(temporaries[i], std::ios::binary | std::ios::trunc);
+      Status status;
+      if (!out) {
+        status = MakeError(ErrorKind::kOutput, fmt::format("cannot write {}: folder {} is not writable", path.string(),
+                                                           temporaries[i].parent_path().string()));
+      } else {
+        status = targets[i].exporter->write(take, options, out);
+        out.flush();
+        if (status && !out) {
+          status = MakeError(ErrorKind::kOutput, fmt::format("cannot write {}: disk full or I/O error", path.string()));
+        }
+      }
+      if (!status) return std::unexpected(WithContext(status.error(), path.string() + ": "));
+    }
+    return {};
+  });
+}
+
 Status ExportFile(const ExporterEntry& exporter, const Take& take, const ExportOptions& options,
                   const std::filesystem::path& path) {
-  return WriteAtomically(path, [&](const std::filesystem::path& temporary) -> Status {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    if (!out) {
-      return MakeError(ErrorKind::kOutput, fmt::format("cannot write {}: folder {} is not writable", path.string(),
-                                                       temporary.parent_path().string()));
-    }
-    Status status = exporter.write(take, options, out);
-    out.flush();
-    if (status && !out) {
-      status = MakeError(ErrorKind::kOutput, fmt::format("cannot write {}: disk full or I/O error", path.string()));
-    }
-    return status;
-  });
+  const ExportTarget target{&exporter, path};
+  return ExportFiles(std::span(&target, 1), take, options);
+}
+
+Status CheckInputFile(const std::filesystem::path& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return MakeError(ErrorKind::kInput, fmt::format("{}: no such file", path.string()));
+  if (fs::is_directory(path, ec)) return MakeError(ErrorKind::kInput, fmt::format("{}: is a folder", path.string()));
+  if (!std::ifstream(path, std::ios::binary)) {
+    return MakeError(ErrorKind::kInput, fmt::format("{}: cannot be opened for reading", path.string()));
+  }
+  if (fs::file_size(path, ec) == 0) return MakeError(ErrorKind::kInput, fmt::format("{}: file is empty", path.string()));
+  return {};
 }
 
 Expected<Take> ImportFile(const std::filesystem::path& path, const ImportOptions& options) {
@@ -93,12 +119,9 @@ Expected<Take> ImportFile(const std::filesystem::path& path, const ImportOptions
     return MakeError(ErrorKind::kInput, fmt::format("{}: unknown input format '{}'", path.string(),
                                                     path.extension().string()));
   }
-  std::error_code ec;
-  if (!fs::exists(path, ec)) return MakeError(ErrorKind::kInput, fmt::format("{}: no such file", path.string()));
-  if (fs::is_directory(path, ec)) return MakeError(ErrorKind::kInput, fmt::format("{}: is a folder", path.string()));
+  if (auto status = CheckInputFile(path); !status) return std::unexpected(status.error());
   std::ifstream in(path, std::ios::binary);
   if (!in) return MakeError(ErrorKind::kInput, fmt::format("{}: cannot be opened for reading", path.string()));
-  if (fs::file_size(path, ec) == 0) return MakeError(ErrorKind::kInput, fmt::format("{}: file is empty", path.string()));
   ImportOptions local = options;
   if (local.base_directory.empty()) local.base_directory = path.parent_path().string();
   Expected<Take> take = importer->read(in, local);

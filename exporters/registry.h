@@ -41,10 +41,25 @@ const ExporterEntry* FindExporter(std::string_view id);
 const ExporterEntry* FindExporterByExtension(std::string_view extension);
 const ImporterEntry* FindImporterByExtension(std::string_view extension);
 
-// Writes through a temporary file beside `path` that is renamed over it only when the writer
-// succeeded, so a failure never leaves a partial file nor destroys an existing one.
+// One file to write: its format's entry and its path.
+struct ExportTarget {
+  const ExporterEntry* exporter = nullptr;
+  std::filesystem::path path;
+};
+
+// Writes every target through a temporary file beside it, and renames them over their paths only when
+// every writer succeeded (WriteAtomically): one failure (Blender's, a full disk) leaves no partial file
+// and every older file of those names as it was, not a half-replaced set. An error names its file
+// ("PATH: ..."). Needs a non-null exporter in every target.
+Status ExportFiles(std::span<const ExportTarget> targets, const Take& take, const ExportOptions& options);
+
+// One file (ExportFiles of one target).
 Status ExportFile(const ExporterEntry& exporter, const Take& take, const ExportOptions& options,
                   const std::filesystem::path& path);
+
+// Whether `path` is a file vid2rig can read: else the one-line error ("PATH: no such file", "is a folder",
+// "cannot be opened for reading", "file is empty"), the same for every command.
+Status CheckInputFile(const std::filesystem::path& path);
 
 // Reads a file by its extension, then brings it to the contract's metres and Y up (NormalizeUnits).
 Expected<Take> ImportFile(const std::filesystem::path& path, const ImportOptions& options);

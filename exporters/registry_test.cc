@@ -83,6 +83,39 @@ TEST(Registry, ImportFileRefusesMissingEmptyAndUnknownFiles) {
   EXPECT_NE(ImportFile(folder / "x.obj", {}).error().message.find("unknown input format"), std::string::npos);
 }
 
+// Every command reads its inputs through CheckInputFile, so each case has one message.
+TEST(Registry, CheckInputFileNamesWhatIsWrong) {
+  testing::ScratchFolder folder;
+  const auto message_of = [](const std::filesystem::path& path) {
+    const Status status = CheckInputFile(path);
+    return status ? std::string("ok") : status.error().message;
+  };
+  EXPECT_EQ(message_of(folder / "none.bvh"), (folder / "none.bvh").string() + ": no such file");
+  EXPECT_EQ(message_of(folder.path()), folder.path().string() + ": is a folder");
+  testing::WriteText(folder / "empty.mp4", "");
+  EXPECT_EQ(message_of(folder / "empty.mp4"), (folder / "empty.mp4").string() + ": file is empty");
+  testing::WriteText(folder / "x.bvh", "HIERARCHY");
+  EXPECT_EQ(message_of(folder / "x.bvh"), "ok");
+}
+
+// All or none: the second writer's failure leaves the first target's older file as it was.
+TEST(Registry, ExportFilesWritesAllOrNone) {
+  testing::ScratchFolder folder;
+  const Take take = testing::SmoothRandomBodyTake(3, 0.2, 1);
+  const ExporterEntry failing{"fail", ".bvh", "fails", false, &FailingWriter};
+  testing::WriteText(folder / "a.glb", "older");
+  const ExportTarget targets[] = {{FindExporter("glb"), folder / "a.glb"}, {&failing, folder / "b.bvh"}};
+  const Status status = ExportFiles(targets, take, {});
+  ASSERT_FALSE(status);
+  EXPECT_EQ(status.error().message, (folder / "b.bvh").string() + ": simulated failure");
+  EXPECT_EQ(testing::ReadText(folder / "a.glb"), "older");
+  EXPECT_EQ(testing::FileCount(folder.path()), 1);
+  const ExportTarget good[] = {{FindExporter("glb"), folder / "a.glb"}, {FindExporter("bvh"), folder / "b.bvh"}};
+  ASSERT_TRUE(ExportFiles(good, take, {}));
+  EXPECT_NE(testing::ReadText(folder / "a.glb"), "older");
+  EXPECT_EQ(testing::FileCount(folder.path()), 2);
+}
+
 TEST(Registry, BvhExportThenImportKeepsPositions) {
   testing::ScratchFolder folder;
   const Take take = testing::SmoothRandomBodyTake(20, 0.9, 3);

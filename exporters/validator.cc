@@ -9,16 +9,14 @@
 #include "exporters/bvh.h"
 #include "exporters/gltf.h"
 #include "exporters/joints_json.h"
+#include "exporters/registry.h"
 
 namespace vid2rig {
 
 Expected<std::vector<std::string>> ValidateFile(const std::filesystem::path& path) {
   std::string extension = path.extension().string();
   std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return std::tolower(c); });
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) {
-    return MakeError(ErrorKind::kInput, fmt::format("{}: no such file", path.string()));
-  }
+  if (auto status = CheckInputFile(path); !status) return std::unexpected(status.error());
   std::ifstream in(path, std::ios::binary);
   if (!in) return MakeError(ErrorKind::kInput, fmt::format("{}: cannot be opened for reading", path.string()));
   if (extension == ".bvh") return ValidateBvh(in);

@@ -16,7 +16,7 @@ enum class ErrorKind {
   kInput = 3,     // an input file is missing, unreadable or malformed
   kNoPerson = 4,  // the video holds no person to track
   kOutput = 5,    // an output could not be written
-  kInternal = 1,  // a bug or an unexpected failure of a tool we run
+  kInternal = 1,  // a bug (a tool we run failing, like Blender, is kOutput: its file was not written)
 };
 
 struct Error {
