@@ -428,7 +428,10 @@ class BrokenGlb : public ::testing::Test {
 TEST_F(BrokenGlb, KeyTimeGoingBackwards) {
   *Component(model_.animations[0].samplers[3].input, 12, 0) = 0.1f;
   const std::vector<std::string> defects = Defects();
-  EXPECT_TRUE(Has(defects, "animation 0 sampler 0: key times not increasing at key 12")) << ::testing::PrintToString(defects);
+  // The 17 samplers share the accessor: one line, not 17.
+  const std::string line = fmt::format("animation 0 sampler 0: key times of accessor {} not increasing at key 12",
+                                       model_.animations[0].samplers[3].input);
+  EXPECT_EQ(defects, std::vector<std::string>{line});
 }
 
 TEST_F(BrokenGlb, DenormalisedQuaternion) {

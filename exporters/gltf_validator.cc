@@ -65,6 +65,9 @@ void CheckAnimations(const tinygltf::Model& model, const std::vector<bool>& read
         sampler_paths[channel.sampler] = channel.target_path;
       }
     }
+    // Samplers usually share one key time accessor (ours do, all 17): its defects are reported once, at
+    // the first sampler that reads it, not once per sampler.
+    std::set<int> times_checked;
     for (size_t s = 0; s < animation.samplers.size(); ++s) {
       const tinygltf::AnimationSampler& sampler = animation.samplers[s];
       const std::string where = fmt::format("animation {} sampler {}", i, s);
@@ -78,18 +81,19 @@ void CheckAnimations(const tinygltf::Model& model, const std::vector<bool>& read
         defects->push_back(fmt::format("{}: key times are not float scalars", where));
         continue;
       }
-      if (input.minValues.size() != 1 || input.maxValues.size() != 1) {
+      const bool first_reader = times_checked.insert(sampler.input).second;
+      if (first_reader && (input.minValues.size() != 1 || input.maxValues.size() != 1)) {
         defects->push_back(fmt::format("{}: key time accessor {} has no min/max", where, sampler.input));
       }
       const Expected<std::vector<float>> times = ReadFloats(model, sampler.input, 1);
-      if (times) {
+      if (times && first_reader) {
         for (size_t k = 0; k < times->size(); ++k) {
           if (!std::isfinite((*times)[k]) || (*times)[k] < 0) {
-            defects->push_back(fmt::format("{}: key time {} is negative or not finite", where, k));
+            defects->push_back(fmt::format("{}: key time {} of accessor {} is negative or not finite", where, k, sampler.input));
             break;
           }
           if (k > 0 && !((*times)[k] > (*times)[k - 1])) {
-            defects->push_back(fmt::format("{}: key times not increasing at key {}", where, k));
+            defects->push_back(fmt::format("{}: key times of accessor {} not increasing at key {}", where, sampler.input, k));
             break;
           }
         }
