@@ -8,12 +8,6 @@
 
 namespace vid2rig {
 
-Status CheckFpsOption(double fps) {
-  constexpr double kMinFps = 0.01, kMaxFps = 1000;
-  if (fps >= kMinFps && fps <= kMaxFps) return {};
-  return MakeError(ErrorKind::kUsage, fmt::format("--fps {} must be within {}-{} frames per second", fps, kMinFps, kMaxFps));
-}
-
 std::string FormatsHelp() {
   std::string text = "Output formats (chosen by each -o extension):\n";
   for (const ExporterEntry& e : Exporters()) {

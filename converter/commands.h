@@ -4,8 +4,6 @@
 
 #include <CLI/CLI.hpp>
 
-#include "skeleton/status.h"
-
 namespace vid2rig {
 
 // Each Add*Command adds a subcommand whose callback stores its exit code in *exit_code.
@@ -13,9 +11,6 @@ void AddConvertCommand(CLI::App& app, int* exit_code);
 void AddValidateCommand(CLI::App& app, int* exit_code);
 void AddSynthCommand(CLI::App& app, int* exit_code);
 void AddEvalCommand(CLI::App& app, int* exit_code);
-
-// --fps of convert and synth: 0.01 (the lowest rate an animation may have) to 1000 frames per second.
-Status CheckFpsOption(double fps);
 
 // "Output formats: ..." help text from the format tables, and the exit codes.
 std::string FormatsHelp();

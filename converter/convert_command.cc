@@ -12,6 +12,7 @@
 
 #include "converter/commands.h"
 #include "converter/video_pipeline.h"
+#include "converter/video_source.h"
 #include "exporters/atomic_file.h"
 #include "exporters/registry.h"
 #include "skeleton/retarget.h"
@@ -108,10 +109,37 @@ Status ConvertOptions::Check() const {
   if (outputs.empty() && joints_path.empty()) {
     return MakeError(ErrorKind::kUsage, "no output given: add -o OUT.bvh, -o OUT.glb, ... or --joints OUT.json");
   }
+  const auto typed = [this](std::string_view option) { return std::find(given.begin(), given.end(), option) != given.end(); };
+  // An option the input does not read is refused rather than ignored (and before its value is checked): a
+  // user who gives a plate or a unit scale expects it to change the result. `readers` lists the inputs
+  // that read it: "video" or importer ids.
+  struct Reader { std::string_view option, readers, description; };
+  constexpr Reader kReaders[] = {
+      {"--facing", "video", "video"}, {"--background", "video", "video"}, {"--max-frames", "video", "video"},
+      {"--max-size", "video", "video"}, {"--live", "video", "video"}, {"--smooth", "video", "video"},
+      {"--smooth-cutoff", "video", "video"},
+      {"--input-scale", "bvh glb gltf", "BVH and glTF"},  // metres per file unit
+      {"--keep-up-axis", "bvh", "BVH"},                    // only BVH has no fixed up axis
+      {"--body-model", "bvh glb gltf joints", "mocap"},
+      {"--subject-height", "video joints", "video and joints .json"},  // rigs carry their own size
+  };
+  const ImporterEntry* importer = FindImporterByExtension(fs::path(input).extension().string());
+  const std::string_view kind = importer ? importer->id : std::string_view("video");
+  for (const Reader& reader : kReaders) {
+    bool reads = false;
+    for (size_t at = 0; at < reader.readers.size();) {  // one word of the list at a time
+      const size_t end = std::min(reader.readers.find(' ', at), reader.readers.size());
+      reads = reads || reader.readers.substr(at, end - at) == kind;
+      at = end + 1;
+    }
+    if (typed(reader.option) && !reads) {
+      return MakeError(ErrorKind::kUsage, fmt::format("{} is read only for {} input, not for {}", reader.option,
+                                                      reader.description, input));
+    }
+  }
   if (!(subject_height_m >= 0.5 && subject_height_m <= 2.6)) {
     return MakeError(ErrorKind::kUsage, fmt::format("--subject-height {} m is not a human height (0.5-2.6 m)", subject_height_m));
   }
-  const auto typed = [this](std::string_view option) { return std::find(given.begin(), given.end(), option) != given.end(); };
   if (fps != 0 || typed("--fps")) {
     if (auto status = CheckFpsOption(fps); !status) return status;
   }
@@ -138,19 +166,6 @@ Status ConvertOptions::Check() const {
   }
   if (facing != "auto" && facing != "front" && facing != "back") {
     return MakeError(ErrorKind::kUsage, "--facing must be front, back or auto");
-  }
-  // An option the input's kind does not read is refused rather than ignored: a user who gives a plate or a
-  // unit scale expects it to change the result.
-  constexpr std::string_view kVideoOnly[] = {"--facing", "--background", "--max-frames", "--max-size",
-                                             "--live", "--smooth", "--smooth-cutoff"};
-  constexpr std::string_view kMocapOnly[] = {"--input-scale", "--keep-up-axis", "--body-model"};
-  const bool mocap = IsMocapPath(input);
-  for (std::string_view option : mocap ? std::span<const std::string_view>(kVideoOnly) : std::span<const std::string_view>(kMocapOnly)) {
-    if (typed(option)) {
-      return MakeError(ErrorKind::kUsage, fmt::format("{} applies to {} input only, and {} is {}", option,
-                                                      mocap ? "video" : "mocap (.bvh .glb .gltf .json)", input,
-                                                      mocap ? "a mocap file" : "a video"));
-    }
   }
   return {};
 }

@@ -1,6 +1,5 @@
 #include "converter/convert_command.h"
 
-#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -16,7 +15,6 @@
 #include "converter/commands.h"
 #include "exporters/registry.h"
 #include "exporters/test_files.h"
-#include "skeleton/anthropometry.h"
 #include "skeleton/body_model.h"
 #include "skeleton/forward_kinematics.h"
 #include "skeleton/test_util.h"
@@ -121,14 +119,16 @@ int ConvertExitCode(const std::string& args) {
 
 // --smooth-cutoff is a command-line option, checked like the others (deleting it makes CLI11 refuse the
 // line: -2, not the usage code 2 of a value that Check() refuses).
+// The input is a video that does not exist: a line that passes every check fails on reading it (3).
 TEST(Convert, SmoothCutoffIsACommandLineOption) {
   testing::ScratchFolder folder;
-  const std::string input = MakeInput(folder).string(), output = (folder / "out.bvh").string();
-  const std::string args = input + " -o " + output + " ";
-  EXPECT_EQ(ConvertExitCode(args + "--smooth-cutoff 3"), 2);  // parsed, then refused: the input is mocap
+  const std::string output = (folder / "out.bvh").string();
+  const std::string args = (folder / "missing.mp4").string() + " -o " + output + " ";
+  EXPECT_EQ(ConvertExitCode(args + "--smooth-cutoff 3"), 3);
   EXPECT_EQ(ConvertExitCode(args + "--smooth-cutoff 0.01"), 2);
   EXPECT_EQ(ConvertExitCode(args + "--smooth oneeuro --smooth-cutoff 3"), 2);
   EXPECT_EQ(ConvertExitCode(args + "--no-such-option"), -2);
+  EXPECT_EQ(ConvertExitCode(MakeInput(folder).string() + " -o " + output + " --smooth-cutoff 3"), 2);  // mocap
   EXPECT_FALSE(std::filesystem::exists(output));
 }
 
@@ -143,7 +143,7 @@ TEST(Convert, OptionsTheInputDoesNotReadAreRefused) {
     options.given = {option};
     const Status status = options.Check();
     return !status && status.error().kind == ErrorKind::kUsage &&
-           status.error().message.find(option) != std::string::npos;
+           status.error().message.find(option + " is read only for") != std::string::npos;
   };
   for (const char* video_only : {"--facing", "--background", "--max-frames", "--max-size", "--live", "--smooth",
                                  "--smooth-cutoff"}) {
@@ -152,9 +152,20 @@ TEST(Convert, OptionsTheInputDoesNotReadAreRefused) {
   }
   for (const char* mocap_only : {"--input-scale", "--keep-up-axis", "--body-model"}) {
     EXPECT_TRUE(refused("walk.mp4", mocap_only)) << mocap_only;
+    EXPECT_TRUE(refused("frames/%04d.png", mocap_only)) << mocap_only;
     EXPECT_FALSE(refused("walk.bvh", mocap_only)) << mocap_only;
   }
-  EXPECT_FALSE(refused("walk.bvh", "--subject-height"));  // recorded in the joints file of any input
+  EXPECT_FALSE(refused("rig.glb", "--input-scale"));  // glTF has metres, but a file may not say so
+  EXPECT_TRUE(refused("rig.glb", "--keep-up-axis"));   // only BVH has no fixed up axis
+  EXPECT_TRUE(refused("take.json", "--input-scale"));
+  EXPECT_FALSE(refused("take.json", "--body-model"));
+  // A rig carries its own size; the height is recorded for a joints file that has none, and scales video.
+  EXPECT_TRUE(refused("walk.bvh", "--subject-height"));
+  EXPECT_FALSE(refused("take.json", "--subject-height"));
+  EXPECT_FALSE(refused("camera:0", "--subject-height"));
+  options.max_frames = 1;  // an option that does not apply is named as such, not range-checked
+  EXPECT_TRUE(refused("walk.bvh", "--max-frames"));
+  options.max_frames = 1'000'000;
   // The command line fills `given`: refused before the (missing) input is read, which would be code 3.
   EXPECT_EQ(ConvertExitCode("missing.bvh -o out.bvh --background plate.png"), 2);
   EXPECT_EQ(ConvertExitCode("missing.mp4 -o out.bvh --keep-up-axis"), 2);
@@ -185,12 +196,12 @@ TEST(Convert, OptionsTheInputDoesNotReadAreRefused) {
 TEST(Convert, EachOutputOptionTakesOneFile) {
   testing::ScratchFolder folder;
   const std::string first = MakeInput(folder).string();
-  const auto second = folder / "second.bvh";
-  testing::WriteText(second, testing::ReadText(first));
-  const std::string before = testing::ReadText(first);
+  const auto second = folder / "second.bvh";  // another take: an overwrite would change its bytes
+  ASSERT_TRUE(ExportFile(*FindExporter("bvh"), testing::SmoothRandomBodyTake(7, 0.3, 3), {}, second));
+  const std::string first_before = testing::ReadText(first), second_before = testing::ReadText(second);
   EXPECT_EQ(ConvertExitCode("-o " + (folder / "out.glb").string() + " " + first + " " + second.string()), -2);
-  EXPECT_EQ(testing::ReadText(first), before);
-  EXPECT_EQ(testing::ReadText(second), before);
+  EXPECT_EQ(testing::ReadText(first), first_before);
+  EXPECT_EQ(testing::ReadText(second), second_before);
   EXPECT_FALSE(std::filesystem::exists(folder / "out.glb"));
   EXPECT_EQ(ConvertExitCode(first + " -o " + (folder / "a.bvh").string() + " -o " + (folder / "a.glb").string()), 0);
   EXPECT_TRUE(std::filesystem::exists(folder / "a.bvh"));
@@ -228,28 +239,6 @@ ConvertOptions SampleFramesOptions(const testing::ScratchFolder& folder) {
   options.input = (folder / "%04d.png").string();
   options.background_path = (std::filesystem::path(VID2RIG_SOURCE_DIR) / "samples" / "walk.background.png").string();
   return options;
-}
-
-// The contract's floor (y = 0) is under the first frame's feet: there the lower ankle stands at its height
-// over the sole. The rig fitted to the lifted bones (the clip's median lengths, shortened by depth lost
-// near the image plane) left them 1.7 cm above it on these 30 frames (4 cm on the whole clip) until the
-// pipeline lowered the rig.
-TEST(Convert, TheSampleStandsOnTheFloorAtItsFirstFrame) {
-  testing::ScratchFolder folder;
-  if (!WriteSampleFrames(folder, 30)) GTEST_SKIP() << "samples/walk.mp4 absent";
-  ConvertOptions options = SampleFramesOptions(folder);
-  options.outputs = {(folder / "walk.bvh").string()};
-  ASSERT_TRUE(RunConvert(options));
-  const auto take = ImportFile(folder / "walk.bvh", {});
-  ASSERT_TRUE(take) << take.error().message;
-  const auto joints_in_world_m = AllJointPositions(take->skeleton, take->animation);
-  const auto y_of = [&](const char* name) {  // first frame
-    const auto& names = take->skeleton.names;
-    return joints_in_world_m[std::find(names.begin(), names.end(), name) - names.begin()].y;
-  };
-  const float lower_ankle_m = std::min(y_of("LeftAnkle"), y_of("RightAnkle"));
-  std::printf("first frame's lower ankle: %.4f m\n", lower_ankle_m);
-  EXPECT_NEAR(lower_ankle_m, anthropometry::kAnkle * options.subject_height_m, 2e-3);
 }
 
 // --smooth-cutoff reaches the filter: the bundled sample's first 30 frames converted at 2 Hz move more

@@ -8,6 +8,7 @@
 
 #include "converter/commands.h"
 #include "converter/eval.h"
+#include "exporters/registry.h"
 
 namespace vid2rig {
 namespace fs = std::filesystem;
@@ -27,8 +28,9 @@ std::string Lower(std::string text) {
 
 template <typename Reader>
 auto ReadFileWith(const std::string& path, Reader reader) -> decltype(reader(std::declval<std::istream&>())) {
+  if (auto status = CheckInputFile(path); !status) return std::unexpected(status.error());
   std::ifstream in(path, std::ios::binary);
-  if (!in) return MakeError(ErrorKind::kInput, fmt::format("{}: cannot open", path));
+  if (!in) return MakeError(ErrorKind::kInput, fmt::format("{}: cannot be opened for reading", path));
   auto value = reader(in);
   if (!value) return std::unexpected(WithContext(value.error(), path + ": "));
   return value;

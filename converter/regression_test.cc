@@ -175,12 +175,14 @@ TEST(AccuracyRegression, TurnsAndWalksAcross) {
   synth.width_px = 960;
   synth.seed = 5;
   const int walk_from = synth.hold_frames + synth.blend_frames;
-  // Measured: 2D mean 1.49 %, p95 3.78 %, PA-MPJPE 120.5 mm (first frame 1.93 %, MPJPE 178.6 mm). The
-  // side-on rules barely touch it: its costume is textured, and LK keeps the neck, shoulders and knees
-  // that walk-across's plain clothes lose (without the knee rule the same; without both, PA-MPJPE
-  // 120.3 mm). So this bounds the whole path, not those rules (the tracker's unit tests do). Nor does it
-  // guard depth: with every z = 0 it measures 121.6 mm (MPJPE 179.2), within 1 %.
-  ExpectWithin(synth, {.err2d_mean_pct = 1.8, .err2d_p95_pct = 4.55, .pa_mpjpe_mm = 145},
+  // Measured (sixteenth session): 2D mean 1.49 %, p95 3.78 %, PA-MPJPE 86.7 mm (first frame 1.93 %, MPJPE
+  // 144.2 mm); with every z = 0, 121.5 mm (MPJPE 179.2). Until then the PNG sequence was read at OpenCV's
+  // 1 fps, so the direction-of-travel rule saw a crawl and left the turn flat: PA-MPJPE 120.5 mm, within 1 %
+  // of z = 0. Now depth buys 29 %, and must buy 20 %. The side-on rules barely touch it: its costume is
+  // textured, and LK keeps the neck, shoulders and knees that walk-across's plain clothes lose (without the
+  // knee rule the same 2D; without both, PA-MPJPE 120.3 mm at 1 fps). So this bounds the whole path, not
+  // those rules (the tracker's unit tests do).
+  ExpectWithin(synth, {.err2d_mean_pct = 1.8, .err2d_p95_pct = 4.55, .pa_mpjpe_mm = 104, .pa_mpjpe_share_of_flat = 0.8},
                [&](Take* take) { TurnTake(walk_from, 15, 90, take); });
 }
 

@@ -1,7 +1,5 @@
 #include "converter/synth.h"
 
-#include "converter/commands.h"
-
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -13,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "converter/video_source.h"
 #include "skeleton/anthropometry.h"
 #include "skeleton/body_model.h"
 #include "skeleton/forward_kinematics.h"

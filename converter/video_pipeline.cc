@@ -9,7 +9,6 @@
 
 #include "skeleton/anthropometry.h"
 #include "skeleton/body_model.h"
-#include "skeleton/forward_kinematics.h"
 #include "skeleton/positions_to_rotations.h"
 
 namespace vid2rig {
@@ -297,18 +296,6 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
   solve.fps = fps;
   solve.output = &take.animation;
   if (auto status = solve.Run(); !status) return std::unexpected(status.error());
-  // The contract's floor is under the first frame's feet. The fitted rig's bones are the clip's median
-  // lifted lengths, which depth lost near the image plane makes shorter than the upright first frame's
-  // (the bundled walk's ankles stood 4 cm above the floor, dribble's 4.6 cm), so the rig is lowered (or
-  // raised) until that frame's lower ankle is at its height over the sole again. One constant for the
-  // clip: the root still follows the image.
-  WorldPose first_in_world;
-  const ForwardKinematicsJob first_fk{&take.skeleton, &take.animation, first_frame, &first_in_world};
-  if (first_fk.Run()) {
-    const float lower_ankle_m = std::min(first_in_world.joint_in_world_m[kLeftAnkle].y, first_in_world.joint_in_world_m[kRightAnkle].y);
-    const float raise_m = static_cast<float>(anthropometry::kAnkle * options.subject_height_m) - lower_ankle_m;
-    for (glm::vec3& root : take.animation.root_translations_m) root.y += raise_m;
-  }
 
   ImageTrack image;
   image.width_px = source->width();

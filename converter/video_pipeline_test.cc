@@ -125,8 +125,9 @@ TEST_F(VideoPipeline, MarchingFigureIsTrackedAndLifted) {
   EXPECT_EQ(take_.animation.frame_count, frames);  // one rig frame per video frame
   EXPECT_EQ(report_.first_frame, 0);
   EXPECT_EQ(report_.segmentation_method, "plate");
-  // Measured (fifteenth session): 2D mean 0.66 %, p95 2.10 %, PA-MPJPE 46.0 mm, with z = 0 59.4 mm. The
-  // bounds are those plus about 20 %.
+  // Measured (sixteenth session): 2D mean 0.66 %, p95 2.03 %, PA-MPJPE 46.1 mm, with z = 0 59.4 mm (p95
+  // 2.10 % and 46.0 mm while image sequences were read at OpenCV's 1 fps, unsmoothed). The bounds are
+  // those plus about 20 %.
   std::printf("measured: 2D mean %.2f %%, p95 %.2f %%, PA-MPJPE %.1f mm, MPJPE %.1f mm\n", scores_.err2d_mean_pct,
               scores_.err2d_p95_pct, scores_.pa_mpjpe_mm, scores_.mpjpe_mm);
   // 2D: the tracker follows the joints. One that stands still (the first frame's joints held) scores

@@ -22,6 +22,10 @@ struct VideoSourceOptions {
   bool Check() const { return fps_override >= 0 && max_dimension_px > 0 && max_frames > 0; }
 };
 
+// A frame rate a user asks for (--fps of convert, and of synth, which writes video): 0.01 (the lowest rate
+// an animation may have) to 1000 frames per second; else a usage error that echoes the value.
+Status CheckFpsOption(double fps);
+
 // Kind of input a uri names: "camera:N" is a live camera, a uri with a printf field ("%04d") an image
 // sequence, anything else a file FFmpeg decodes.
 enum class VideoKind { kFile, kImageSequence, kCamera };

@@ -127,7 +127,14 @@ TEST(VideoSource, ReadsAnImageSequence) {
 }
 
 TEST(VideoSource, MissingOrUndecodableFilesAreInputErrors) {
-  EXPECT_EQ(VideoSource::Open("/nonexistent/clip.mp4", {}).error().kind, ErrorKind::kInput);
+  EXPECT_EQ(VideoSource::Open("/nonexistent/clip.mp4", {}).error().message, "/nonexistent/clip.mp4: no such file");
+  // A URL is not a missing file: it goes to FFmpeg (port 9 refuses at once).
+  VideoSourceOptions live;
+  live.live = true;
+  const auto stream = VideoSource::Open("rtsp://127.0.0.1:9/x", live);
+  ASSERT_FALSE(stream);
+  EXPECT_EQ(stream.error().kind, ErrorKind::kInput);
+  EXPECT_NE(stream.error().message.find("cannot open the stream"), std::string::npos) << stream.error().message;
   const fs::path dir = TempDir("garbage");
   const fs::path path = dir / "not_a_video.mp4";
   { std::FILE* f = std::fopen(path.c_str(), "wb"); std::fputs("hello", f); std::fclose(f); }

@@ -65,7 +65,8 @@ Status WriteFbx(const Take& take, const ExportOptions& options, std::ostream& ou
   Expected<int> exit_code = RunProcess({blender, "--background", "--factory-startup", "--python-exit-code", "1",
                                         "--python", script.string(), "--", glb.string(), fbx.string()},
                                        log, &environment);
-  if (!exit_code) return std::unexpected(exit_code.error());
+  // Blender that cannot be started is an output not written (exit 5), like one that fails.
+  if (!exit_code) return MakeError(ErrorKind::kOutput, "FBX export: " + exit_code.error().message);
   std::error_code ec;
   if (*exit_code != 0 || !fs::exists(fbx, ec) || fs::file_size(fbx, ec) == 0) {
     const std::string why = LastErrorLine(log);
