@@ -110,8 +110,8 @@ Status ConvertOptions::Check() const {
     return MakeError(ErrorKind::kUsage, "no output given: add -o OUT.bvh, -o OUT.glb, ... or --joints OUT.json");
   }
   const auto typed = [this](std::string_view option) { return std::find(given.begin(), given.end(), option) != given.end(); };
-  // An option the input does not read is refused rather than ignored (and before its value is checked): a
-  // user who gives a plate or a unit scale expects it to change the result. `readers` lists the inputs
+  // An option the input does not read is refused rather than ignored (and before Check() looks at its
+  // value): a user who gives a plate or a unit scale expects it to change the result. `readers` lists the inputs
   // that read it: "video" or importer ids.
   struct Reader { std::string_view option, readers, description; };
   constexpr Reader kReaders[] = {
@@ -120,8 +120,10 @@ Status ConvertOptions::Check() const {
       {"--smooth-cutoff", "video", "video"},
       {"--input-scale", "bvh glb gltf", "BVH and glTF"},  // metres per file unit
       {"--keep-up-axis", "bvh", "BVH"},                    // only BVH has no fixed up axis
-      {"--body-model", "bvh glb gltf joints", "mocap"},
-      {"--subject-height", "video joints", "video and joints .json"},  // rigs carry their own size
+      {"--body-model", "bvh glb gltf", "BVH and glTF"},  // a joints file is the body model already
+      // Scales a video; recorded in the joints file of a rig (which carries no height). A joints file has
+      // its own.
+      {"--subject-height", "video bvh glb gltf", "video, BVH and glTF"},
   };
   const ImporterEntry* importer = FindImporterByExtension(fs::path(input).extension().string());
   const std::string_view kind = importer ? importer->id : std::string_view("video");
@@ -136,6 +138,9 @@ Status ConvertOptions::Check() const {
       return MakeError(ErrorKind::kUsage, fmt::format("{} is read only for {} input, not for {}", reader.option,
                                                       reader.description, input));
     }
+  }
+  if (typed("--subject-height") && to_body_model) {
+    return MakeError(ErrorKind::kUsage, "--subject-height is not read with --body-model, which measures the rig's height");
   }
   if (!(subject_height_m >= 0.5 && subject_height_m <= 2.6)) {
     return MakeError(ErrorKind::kUsage, fmt::format("--subject-height {} m is not a human height (0.5-2.6 m)", subject_height_m));
@@ -198,11 +203,12 @@ void AddConvertCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("-o,--output", convert->outputs, "Output file; repeat -o for several. Format from the extension")
       ->allow_extra_args(false);
   cmd->add_option("--joints", convert->joints_path, "Also write the per-frame joints file (JSON) here");
-  cmd->add_option("--subject-height", convert->subject_height_m, "Subject's standing height in metres (video scale)")
+  cmd->add_option("--subject-height", convert->subject_height_m,
+                  "Subject's standing height in metres (scales a video; recorded in a rig's joints file)")
       ->capture_default_str();
   cmd->add_option("--fps", convert->fps, "Override the input's frame rate (frames per second)");
   cmd->add_option("--input-scale", convert->metres_per_unit,
-                  "BVH input: metres per file unit (default: guessed from the figure's height)");
+                  "BVH and glTF input: metres per file unit (default: BVH guessed from the figure's height, glTF 1)");
   cmd->add_flag("!--keep-up-axis", convert->fix_up_axis, "BVH input: do not turn Z-up rigs to Y up");
   cmd->add_flag("--body-model", convert->to_body_model,
                 "Mocap input: map it onto the 16-joint body model (CMU, Mixamo, Bandai, iClone rigs)");

@@ -158,11 +158,16 @@ TEST(Convert, OptionsTheInputDoesNotReadAreRefused) {
   EXPECT_FALSE(refused("rig.glb", "--input-scale"));  // glTF has metres, but a file may not say so
   EXPECT_TRUE(refused("rig.glb", "--keep-up-axis"));   // only BVH has no fixed up axis
   EXPECT_TRUE(refused("take.json", "--input-scale"));
-  EXPECT_FALSE(refused("take.json", "--body-model"));
-  // A rig carries its own size; the height is recorded for a joints file that has none, and scales video.
-  EXPECT_TRUE(refused("walk.bvh", "--subject-height"));
-  EXPECT_FALSE(refused("take.json", "--subject-height"));
+  EXPECT_TRUE(refused("take.json", "--body-model"));  // already the body model
+  // The height scales a video and is recorded in a rig's joints file; a joints file has its own.
+  EXPECT_FALSE(refused("walk.bvh", "--subject-height"));
   EXPECT_FALSE(refused("camera:0", "--subject-height"));
+  EXPECT_TRUE(refused("take.json", "--subject-height"));
+  options.input = "walk.bvh";
+  options.given = {"--subject-height", "--body-model"};
+  options.to_body_model = true;  // which measures the rig's height
+  EXPECT_FALSE(options.Check());
+  options.to_body_model = false;
   options.max_frames = 1;  // an option that does not apply is named as such, not range-checked
   EXPECT_TRUE(refused("walk.bvh", "--max-frames"));
   options.max_frames = 1'000'000;
