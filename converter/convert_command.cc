@@ -4,7 +4,6 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
-#include <span>
 #include <string_view>
 #include <filesystem>
 
@@ -127,13 +126,9 @@ Status ConvertOptions::Check() const {
   };
   const ImporterEntry* importer = FindImporterByExtension(fs::path(input).extension().string());
   const std::string_view kind = importer ? importer->id : std::string_view("video");
+  const std::string kind_word = fmt::format(" {} ", kind);
   for (const Reader& reader : kReaders) {
-    bool reads = false;
-    for (size_t at = 0; at < reader.readers.size();) {  // one word of the list at a time
-      const size_t end = std::min(reader.readers.find(' ', at), reader.readers.size());
-      reads = reads || reader.readers.substr(at, end - at) == kind;
-      at = end + 1;
-    }
+    const bool reads = fmt::format(" {} ", reader.readers).find(kind_word) != std::string::npos;
     if (typed(reader.option) && !reads) {
       return MakeError(ErrorKind::kUsage, fmt::format("{} is read only for {} input, not for {}", reader.option,
                                                       reader.description, input));

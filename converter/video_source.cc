@@ -63,6 +63,12 @@ VideoKind VideoKindOf(const std::string& uri) {
   return VideoKind::kFile;
 }
 
+Status CheckFpsOption(double fps) {
+  constexpr double kMinFps = 0.01, kMaxFps = 1000;
+  if (fps >= kMinFps && fps <= kMaxFps) return {};
+  return MakeError(ErrorKind::kUsage, fmt::format("--fps {} must be within {}-{} frames per second", fps, kMinFps, kMaxFps));
+}
+
 VideoSource::VideoSource(std::unique_ptr<State> state) : state_(std::move(state)) {}
 VideoSource::VideoSource(VideoSource&&) noexcept = default;
 VideoSource& VideoSource::operator=(VideoSource&&) noexcept = default;
@@ -75,11 +81,12 @@ Expected<VideoSource> VideoSource::Open(const std::string& uri, const VideoSourc
   state->kind = VideoKindOf(uri);
   state->options = options;
   // A local file is checked first, for a clear message; a URL (rtsp://, http://) goes to FFmpeg as it is.
-  if (state->kind == VideoKind::kFile && uri.find("://") == std::string::npos) {
+  const bool url = uri.find("://") != std::string::npos;
+  if (state->kind == VideoKind::kFile && !url) {
     if (auto status = CheckInputFile(uri); !status) return std::unexpected(status.error());
   }
   if (!OpenCapture(uri, state->kind, &state->capture)) {
-    if (uri.find("://") != std::string::npos) {
+    if (url) {
       return MakeError(ErrorKind::kInput, fmt::format("{}: cannot open the stream (no server there, or not a "
                                                       "stream FFmpeg reads)", uri));
     }
@@ -126,12 +133,6 @@ Expected<VideoSource> VideoSource::Open(const std::string& uri, const VideoSourc
 int VideoSource::width() const { return state_->width; }
 int VideoSource::height() const { return state_->height; }
 double VideoSource::fps() const { return state_->fps; }
-
-Status CheckFpsOption(double fps) {
-  constexpr double kMinFps = 0.01, kMaxFps = 1000;
-  if (fps >= kMinFps && fps <= kMaxFps) return {};
-  return MakeError(ErrorKind::kUsage, fmt::format("--fps {} must be within {}-{} frames per second", fps, kMinFps, kMaxFps));
-}
 
 int64_t VideoSource::frame_count() const { return state_->frame_count; }
 bool VideoSource::live() const { return state_->kind == VideoKind::kCamera || state_->options.live; }
