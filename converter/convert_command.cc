@@ -49,6 +49,11 @@ Expected<std::vector<ExportTarget>> PlanOutputs(const ConvertOptions& options) {
       return MakeError(ErrorKind::kOutput, fmt::format("cannot write {}: folder {} does not exist",
                                                        plan[i].path.string(), directory.string()));
     }
+    if (!CanCreateFilesIn(directory)) {
+      return MakeError(ErrorKind::kOutput, fmt::format("cannot write {}: folder {} takes no new files (permissions, "
+                                                       "or a read-only file system)", plan[i].path.string(),
+                                                       directory.string()));
+    }
   }
   return plan;
 }
@@ -109,10 +114,11 @@ Status ConvertOptions::Check() const {
     return MakeError(ErrorKind::kUsage, "no output given: add -o OUT.bvh, -o OUT.glb, ... or --joints OUT.json");
   }
   const auto typed = [this](std::string_view option) { return std::find(given.begin(), given.end(), option) != given.end(); };
-  // An option the input does not read is refused rather than ignored (and before Check() looks at its
-  // value): a user who gives a plate or a unit scale expects it to change the result. `readers` lists the inputs
-  // that read it: "video" or importer ids.
-  struct Reader { std::string_view option, readers, description; };
+  // An option that nothing in this run reads (not the input; for an output option, no output) is refused
+  // rather than ignored, and before Check() looks at its value: a user who gives a plate or a unit scale
+  // expects it to change the result. `readers` lists the inputs that read it ("video" or importer ids) or,
+  // for an output option, the exporters that do (ids).
+  struct Reader { std::string_view option, readers, description; bool output = false; };
   constexpr Reader kReaders[] = {
       {"--facing", "video", "video"}, {"--background", "video", "video"}, {"--max-frames", "video", "video"},
       {"--max-size", "video", "video"}, {"--live", "video", "video"}, {"--smooth", "video", "video"},
@@ -123,15 +129,33 @@ Status ConvertOptions::Check() const {
       // Scales a video; recorded in the joints file of a rig (which carries no height). A joints file has
       // its own.
       {"--subject-height", "video bvh glb gltf", "video, BVH and glTF"},
+      {"--no-mesh", "glb gltf fbx", "glTF and FBX", true},  // BVH and joints files have no mesh
+      {"--blender", "fbx", "FBX", true},
   };
   const ImporterEntry* importer = FindImporterByExtension(fs::path(input).extension().string());
-  const std::string_view kind = importer ? importer->id : std::string_view("video");
-  const std::string kind_word = fmt::format(" {} ", kind);
+  if (importer && IsUrl(input)) {
+    return MakeError(ErrorKind::kUsage, fmt::format("{}: a mocap file is read from disk, not from a URL (only video "
+                                                    "streams are): download it first", input));
+  }
+  const std::string input_kind = fmt::format(" {} ", importer ? importer->id : std::string_view("video"));
+  std::vector<std::string> output_kinds;
+  bool outputs_known = true;  // else RunConvert names the unknown format, which is the real mistake
+  for (const std::string& output : outputs) {
+    const ExporterEntry* exporter = FindExporterByExtension(fs::path(output).extension().string());
+    if (exporter) output_kinds.push_back(fmt::format(" {} ", exporter->id));
+    outputs_known &= exporter != nullptr;
+  }
   for (const Reader& reader : kReaders) {
-    const bool reads = fmt::format(" {} ", reader.readers).find(kind_word) != std::string::npos;
-    if (typed(reader.option) && !reads) {
+    if (!typed(reader.option)) continue;
+    const std::string readers = fmt::format(" {} ", reader.readers);
+    const auto reads = [&](const std::string& kind) { return readers.find(kind) != std::string::npos; };
+    if (!reader.output && !reads(input_kind)) {
       return MakeError(ErrorKind::kUsage, fmt::format("{} is read only for {} input, not for {}", reader.option,
                                                       reader.description, input));
+    }
+    if (reader.output && outputs_known && std::none_of(output_kinds.begin(), output_kinds.end(), reads)) {
+      return MakeError(ErrorKind::kUsage, fmt::format("{} is read only for {} output, and no -o names one", reader.option,
+                                                      reader.description));
     }
   }
   if (typed("--subject-height") && to_body_model) {

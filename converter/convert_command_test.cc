@@ -175,6 +175,9 @@ TEST(Convert, OptionsTheInputDoesNotReadAreRefused) {
   EXPECT_EQ(ConvertExitCode("missing.bvh -o out.bvh --background plate.png"), 2);
   EXPECT_EQ(ConvertExitCode("missing.mp4 -o out.bvh --keep-up-axis"), 2);
   EXPECT_EQ(ConvertExitCode("missing.bvh -o out.bvh"), 3);
+  // A folder that takes no new files is an output error found before the input is read (which would be 3).
+  EXPECT_EQ(ConvertExitCode("missing.mp4 -o /proc/out.bvh"), 5);
+
   options.input = "walk.bvh";
   options.given = {"--fps"};
   options.fps = 0;
@@ -193,6 +196,50 @@ TEST(Convert, OptionsTheInputDoesNotReadAreRefused) {
   options.joints_path = "joints.bvh";
   EXPECT_FALSE(options.Check());
   options.joints_path = "joints.JSON";
+  EXPECT_TRUE(options.Check());
+}
+
+TEST(Convert, OutputOptionsNeedAnOutputThatReadsThem) {
+  ConvertOptions options;
+  options.input = "walk.bvh";
+  const auto check = [&](std::vector<std::string> outputs, const std::string& option) {
+    options.outputs = std::move(outputs);
+    options.given = {option};
+    return options.Check();
+  };
+  const auto refused = [&](std::vector<std::string> outputs, const std::string& option) {
+    const Status status = check(std::move(outputs), option);
+    return !status && status.error().kind == ErrorKind::kUsage &&
+           status.error().message.find(option + " is read only for") != std::string::npos;
+  };
+  // Only a mesh-carrying output reads --no-mesh; only FBX runs Blender.
+  EXPECT_TRUE(refused({"out.bvh"}, "--no-mesh"));
+  EXPECT_TRUE(refused({"out.bvh", "out.json"}, "--no-mesh"));
+  EXPECT_TRUE(check({"out.bvh", "out.glb"}, "--no-mesh"));
+  EXPECT_TRUE(check({"out.gltf"}, "--no-mesh"));
+  EXPECT_TRUE(check({"out.fbx"}, "--no-mesh"));
+  EXPECT_TRUE(refused({"out.glb"}, "--blender"));
+  EXPECT_TRUE(check({"out.glb", "out.fbx"}, "--blender"));
+  // An unknown output format is the mistake to name (RunConvert does), not the option.
+  EXPECT_TRUE(check({"out.xyz"}, "--no-mesh"));
+  options.joints_path = "take.json";  // --joints is not a mesh output either
+  EXPECT_TRUE(refused({}, "--no-mesh"));
+  // The command line fills `given`, and nothing is read: usage, not the missing input's code 3.
+  EXPECT_EQ(ConvertExitCode("missing.bvh -o out.bvh --no-mesh"), 2);
+  EXPECT_EQ(ConvertExitCode("missing.bvh -o out.glb --blender /usr/bin/blender"), 2);
+  EXPECT_EQ(ConvertExitCode("missing.bvh -o out.glb --no-mesh"), 3);
+}
+
+// Mocap is read from disk; only video comes from a URL (a .bvh URL used to get "no such file").
+TEST(Convert, AMocapFileIsNotReadFromAURL) {
+  ConvertOptions options;
+  options.outputs = {"out.glb"};
+  options.input = "https://example.org/walk.bvh";
+  const Status url = options.Check();
+  ASSERT_FALSE(url);
+  EXPECT_EQ(url.error().kind, ErrorKind::kUsage);
+  EXPECT_NE(url.error().message.find("download it first"), std::string::npos) << url.error().message;
+  options.input = "rtsp://example.org/walk";
   EXPECT_TRUE(options.Check());
 }
 
@@ -244,6 +291,21 @@ ConvertOptions SampleFramesOptions(const testing::ScratchFolder& folder) {
   options.input = (folder / "%04d.png").string();
   options.background_path = (std::filesystem::path(VID2RIG_SOURCE_DIR) / "samples" / "walk.background.png").string();
   return options;
+}
+
+// A plate that is not there is said as such, before the clip is sampled for the background (which is a
+// pass through it); it used to be "cannot read the background plate" after that pass.
+TEST(Convert, AMissingPlateIsNamedAsMissing) {
+  testing::ScratchFolder folder;
+  if (!WriteSampleFrames(folder, 3)) GTEST_SKIP() << "samples/walk.mp4 absent";
+  ConvertOptions options = SampleFramesOptions(folder);
+  options.background_path = (folder / "plate.png").string();
+  options.outputs = {(folder / "out.bvh").string()};
+  const Status status = RunConvert(options);
+  ASSERT_FALSE(status);
+  EXPECT_EQ(status.error().kind, ErrorKind::kInput);
+  EXPECT_EQ(status.error().message, options.background_path + ": no such file");
+  EXPECT_FALSE(std::filesystem::exists(folder / "out.bvh"));
 }
 
 // --smooth-cutoff reaches the filter: the bundled sample's first 30 frames converted at 2 Hz move more

@@ -7,6 +7,7 @@
 #include <opencv2/core/utils/logger.hpp>
 
 #include "converter/commands.h"
+#include "exporters/signal_cleanup.h"
 #include "skeleton/status.h"
 
 namespace {
@@ -26,6 +27,7 @@ void QuietenVideoLibraries() {
 int main(int argc, char** argv) {
   using namespace vid2rig;
   QuietenVideoLibraries();
+  RemoveTemporariesOnSignal();  // Ctrl-C during a write leaves no hidden temporaries
   CLI::App app{"vid2rig: monocular video or mocap files to animated rigs (BVH, glTF, FBX)", "vid2rig"};
   app.footer(FormatsHelp());
   app.require_subcommand(1);

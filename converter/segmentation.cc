@@ -377,7 +377,7 @@ Expected<BackgroundModel> BackgroundFromSamples(const std::vector<cv::Mat>& samp
   const double moving_fraction = double(with_person) / used.size();
   if (!ghost.empty()) {
     model.ghost = ghost;
-    model.note = fmt::format("the person stays near one place: the temporal median holds their ghost over {:.0f} % "
+    model.warning = fmt::format("the person stays near one place: the temporal median holds their ghost over {:.0f} % "
                              "of a silhouette's area; segmenting there from the median's colours and the scene "
                              "around it (grabCut); pass --background PLATE.png for a better result",
                              100.0 * ghost_share);
@@ -385,7 +385,7 @@ Expected<BackgroundModel> BackgroundFromSamples(const std::vector<cv::Mat>& samp
   if (moving_fraction < options.min_moving_fraction) {
     model.method = "none";
     model.ghost.release();
-    model.note = fmt::format("the person stays in place (seen against the median in {} of {} sampled frames): "
+    model.warning = fmt::format("the person stays in place (seen against the median in {} of {} sampled frames): "
                              "the temporal median would contain them; segmenting without a background "
                              "(people detector + grabCut); pass --background PLATE.png for a better result",
                              with_person, used.size());

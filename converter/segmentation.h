@@ -65,6 +65,9 @@ struct BackgroundModel {
   // detector box, or else where the frame matches the median) and grabCut's colour models decide.
   cv::Mat ghost;
   std::string note;        // why a method was chosen or what to watch for; empty when all is well
+  // A choice that costs accuracy, and what the user can do about it (a plate); empty when there is none.
+  // The command line shows it as a warning, not a note: without the plate the rig can be much worse.
+  std::string warning;
 };
 
 // A user's clean plate; `samples` (frames of the clip, may be empty) calibrate the noise and check the

@@ -144,7 +144,8 @@ TEST(Segmentation, APersonWhoNeverMovesIsDetectedAndTheMedianRefused) {
   const auto model = BackgroundFromSamples(samples, {});
   ASSERT_TRUE(model.has_value());
   EXPECT_EQ(model->method, "none");
-  EXPECT_NE(model->note.find("stays in place"), std::string::npos) << model->note;
+  EXPECT_NE(model->warning.find("stays in place"), std::string::npos) << model->warning;
+  EXPECT_NE(model->warning.find("--background"), std::string::npos) << "says what to do: " << model->warning;
 }
 
 TEST(Segmentation, APersonWhoStaysNearOnePlaceIsFoundWhereTheyAreNotInTheirGhost) {
@@ -158,6 +159,7 @@ TEST(Segmentation, APersonWhoStaysNearOnePlaceIsFoundWhereTheyAreNotInTheirGhost
   ASSERT_TRUE(model.has_value());
   ASSERT_EQ(model->method, "temporal median") << model->note;
   ASSERT_FALSE(model->ghost.empty()) << "the scene is meant to leave a ghost";
+  EXPECT_NE(model->warning.find("--background"), std::string::npos) << model->warning;
   Segmenter segmenter(*model, {});
   for (int step = 0; step <= 6; ++step) {
     const int centre_x = 200 + 20 * step;

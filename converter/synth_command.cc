@@ -76,6 +76,7 @@ Expected<cv::VideoWriter> OpenVideo(const PendingFile& file, const SynthOptions&
 
 Expected<cv::Mat> LoadBackground(const std::string& path, const SynthOptions& options) {
   if (path.empty()) return MakeRoomBackground(options);
+  if (auto status = CheckInputFile(path); !status) return std::unexpected(status.error());
   cv::Mat image = cv::imread(path, cv::IMREAD_COLOR);
   if (image.empty()) return MakeError(ErrorKind::kInput, fmt::format("{}: cannot read the background image", path));
   cv::resize(image, image, cv::Size(options.width_px, options.height_px), 0, 0, cv::INTER_AREA);

@@ -96,7 +96,7 @@ bool TrackerOptions::Check() const {
          lost_confidence_factor >= 0 && lost_confidence_factor <= 1 && mask_search_px >= 0 && bone_slack >= 0 &&
          growth_window_frames >= 0 && growth_deadband >= 0 && growth_deadband < 1 && feet_band >= 0 &&
          feet_band < 1 && feet_ground >= 0 && feet_ground <= 1 && feet_min_area >= 0 && feet_min_area <= 1 &&
-         feet_tie_min_confidence >= 0 && feet_tie_min_confidence <= 1 &&
+         feet_tie_min_confidence >= 0 && feet_tie_min_confidence <= 1 && feet_knee_tie_min_px >= 0 &&
          extremity_slack >= 0 && extremity_slack < 1 && extremity_cone_cos < 1 && extremity_fan_deg >= 0 &&
          extremity_min_limb >= 0 &&
          arm_upper_arm_cone_deg >= 0 && arm_upper_arm_cone_deg < 180 && min_below_head >= 0 && min_below_head < 1 &&
@@ -127,15 +127,26 @@ constexpr std::array<std::array<int, 3>, 2> kTorsoPlates = {{{body::kNeck, body:
 // `min_confidence`. Confidence halves with each lost frame and regains 0.2 with each tracked one, so the
 // lower has mostly been lost longer or more recently; two near 0 say nothing (CMU 06_01: moving the lower
 // of two near 1e-5 took the wrong foot). Restricted to both lost this frame, Xia neutral_01 lost its gain
-// (2.60 -> 2.84 %).
+// (2.60 -> 2.84 %). Where confidence says nothing either, the knees: the ankle to move is the one whose
+// knee is over the empty foot's shin, the other's over the occupied one (the pairing with the smaller sum
+// of x offsets from the shins' middles), if the pairings differ by over `knee_tie_min_px`. Dribble's
+// crossed feet leave both ankles lost at 0 confidence on one foot (frames 111-112), their knees on their
+// own legs. Lost knees count: the knee rules keep them on their own legs, and counting only tracked knees
+// took every gain away (dribble, CMU 06_01).
 int AnkleThatFollowedTheOtherLeg(const int (&ankles)[2], const std::array<int, body::kJointCount>& frames_since_lost,
-                                 const Pose2D& pose, double min_confidence) {
+                                 const Pose2D& pose, double min_confidence, float empty_shin_x_px,
+                                 float occupied_shin_x_px, double knee_tie_min_px) {
   const int since[2] = {frames_since_lost[ankles[0]], frames_since_lost[ankles[1]]};
   if (since[0] != since[1]) return since[0] < since[1] ? ankles[0] : ankles[1];
   const float c[2] = {pose.confidence[ankles[0]], pose.confidence[ankles[1]]};
   const int surer = c[0] >= c[1] ? 0 : 1;
-  if (c[surer] < min_confidence || c[surer] <= 2 * c[1 - surer]) return -1;
-  return ankles[1 - surer];
+  if (c[surer] >= min_confidence && c[surer] > 2 * c[1 - surer]) return ankles[1 - surer];
+  const float knee_x_px[2] = {pose.joint_in_image_px[kParents[ankles[0]]].x, pose.joint_in_image_px[kParents[ankles[1]]].x};
+  // The pairings' summed offsets: ankle 0 moved (its knee over the empty shin), or ankle 1.
+  const float offset_px[2] = {std::abs(knee_x_px[0] - empty_shin_x_px) + std::abs(knee_x_px[1] - occupied_shin_x_px),
+                              std::abs(knee_x_px[1] - empty_shin_x_px) + std::abs(knee_x_px[0] - occupied_shin_x_px)};
+  if (std::abs(offset_px[0] - offset_px[1]) <= knee_tie_min_px) return -1;
+  return offset_px[0] < offset_px[1] ? ankles[0] : ankles[1];
 }
 
 // The similarity (rotation, scale, translation) that best maps `from` onto `to` (least squares, >= 2 points).
@@ -606,19 +617,24 @@ void JointTracker::ApplyFeet(const cv::Mat& mask, const cv::Rect& extent, Pose2D
   };
   const int on[2] = {blob_of(p[ankles[0]]), blob_of(p[ankles[1]])};
   if (on[0] != on[1]) return;
-  const int ankle = AnkleThatFollowedTheOtherLeg(ankles, frames_since_lost_, *pose, options_.feet_tie_min_confidence);
-  if (ankle < 0) return;
   const int empty = blobs[1 - on[0]], row = bottom_row(empty);
-  // The middle of the empty blob's pixels on one band-local row; false if it has none there.
-  const auto middle_x = [&](int r, float* x_px) {
+  // The middle of a blob's pixels on one band-local row; false if it has none there.
+  const auto middle_x_of = [&](int label, int r, float* x_px) {
     if (r < 0 || r >= labels.rows) return false;
     int sum_x = 0, n = 0;
     for (int x = 0; x < labels.cols; ++x) {
-      if (labels.at<int>(r, x) == empty) sum_x += x, ++n;
+      if (labels.at<int>(r, x) == label) sum_x += x, ++n;
     }
     if (n > 0) *x_px = static_cast<float>(band.x) + static_cast<float>(sum_x) / static_cast<float>(n);
     return n > 0;
   };
+  const auto middle_x = [&](int r, float* x_px) { return middle_x_of(empty, r, x_px); };
+  float empty_shin_x_px = 0, occupied_shin_x_px = 0;  // on each blob's top row, which it has
+  middle_x_of(empty, stats.at<int>(empty, cv::CC_STAT_TOP), &empty_shin_x_px);
+  middle_x_of(blobs[on[0]], stats.at<int>(blobs[on[0]], cv::CC_STAT_TOP), &occupied_shin_x_px);
+  const int ankle = AnkleThatFollowedTheOtherLeg(ankles, frames_since_lost_, *pose, options_.feet_tie_min_confidence,
+                                                 empty_shin_x_px, occupied_shin_x_px, options_.feet_knee_tie_min_px);
+  if (ankle < 0) return;
   // An ankle's height above the sole, on the shin's axis: the line through the blob's middles two and three
   // ankle heights up (the lower shin, above the foot), extrapolated down to it. Seen from the side the foot
   // reaches ahead of the ankle, so the middle of the sole (the eighth session's rule) put it 36-43 px ahead in

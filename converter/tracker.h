@@ -102,13 +102,15 @@ struct TrackerOptions {
   // like area, both reaching within feet_ground x figure height of the sole, and both ankles sit on one of
   // them, the ankle that was lost more recently has followed the other leg (the legs cross in a side view,
   // and both shoes look alike); at a tie in when they were lost, the one under half the other's confidence,
-  // when the other's is at least feet_tie_min_confidence. It moves an ankle's height above the empty blob's
+  // when the other's is at least feet_tie_min_confidence; failing that, the one whose knee is over the empty
+  // blob's shin while the other's is over the occupied one. It moves an ankle's height above the empty blob's
   // sole, onto its shin's axis (the middle of the sole without a shin in the band), and counts as tracked.
   bool two_feet = true;
   double feet_band = 0.6;
   double feet_ground = 0.12;
   double feet_min_area = 0.5;  // the smaller blob has at least this x the larger one's area
   double feet_tie_min_confidence = 0.05;  // (0-1) a tie moves an ankle only if the other's is at least this
+  double feet_knee_tie_min_px = 1;  // the knees decide if their two pairings' summed x offsets differ by more
   // A lost knee over a tracked ankle (the ankle below the hip) is raised to this x the shank's image bound
   // above the ankle, before the bone and silhouette rules; 0: off. Of 0.25-0.8, 0.4 measured best: 0.6
   // gains more on jump but costs Xia old_13, and 0.7 and up cost dribble too.

@@ -690,14 +690,19 @@ TEST(Tracker, AnAnkleSentToAFootWithTooLittleShinIsStillPlaced) {
 
 // Both ankles on the right foot, at a tie in when they were lost (both lost in this frame, or neither since
 // the start): the one whose confidence is under half the other's has followed the other leg and goes to
-// the empty foot. At equal confidences, or two too low to mean anything, nothing says which, and both stay.
+// the empty foot. At equal confidences, or two too low to mean anything, the knees say which: the left
+// knee is over the empty (left) foot. With both knees between the feet, nothing says which, and both stay.
 TEST(Tracker, OfTwoAnklesOnOneFootTheLessConfidentGoesToTheEmptyOne) {
   const MovingTexture texture;
   const Pose2D truth = RestImagePose(kStep);
   const cv::Point2f left_ankle = truth.joint_in_image_px[body::kLeftAnkle];
-  const auto track = [&](float left_confidence, float right_confidence, bool covered = true) {
+  const auto track = [&](float left_confidence, float right_confidence, bool covered = true, bool knees_between = false) {
     Pose2D start = RestImagePose({0, 0});
     start.joint_in_image_px[body::kLeftAnkle] = start.joint_in_image_px[body::kRightAnkle] + cv::Point2f(0, -26);
+    if (knees_between) {  // both at the middle: a pairing by knees ties
+      const float middle_x = 0.5f * (start.joint_in_image_px[body::kLeftKnee].x + start.joint_in_image_px[body::kRightKnee].x);
+      start.joint_in_image_px[body::kLeftKnee].x = start.joint_in_image_px[body::kRightKnee].x = middle_x;
+    }
     start.confidence[body::kLeftAnkle] = left_confidence;
     start.confidence[body::kRightAnkle] = right_confidence;
     cv::Mat next = texture.Frame(kStep);
@@ -716,8 +721,11 @@ TEST(Tracker, OfTwoAnklesOnOneFootTheLessConfidentGoesToTheEmptyOne) {
   };
   EXPECT_LT(track(0.3f, 1.0f), 4.0f);         // lost: 0.15 against 0.5
   EXPECT_LT(track(0.2f, 1.0f, false), 4.0f);  // tracked since the start: 0.4 against 1
-  EXPECT_GT(track(1.0f, 1.0f), 20.0f);        // equal: still on the right leg
-  EXPECT_GT(track(0.02f, 0.08f), 20.0f);      // 0.01 against 0.04, under feet_tie_min_confidence
+  EXPECT_LT(track(1.0f, 1.0f), 4.0f);         // equal: the knees
+  EXPECT_LT(track(0.02f, 0.08f), 4.0f);       // 0.01 against 0.04, under feet_tie_min_confidence: the knees
+  EXPECT_GT(track(1.0f, 1.0f, true, true), 20.0f);      // equal, knees between the feet: still on the right leg
+  EXPECT_GT(track(0.02f, 0.08f, true, true), 20.0f);
+  EXPECT_LT(track(0.3f, 1.0f, true, true), 4.0f);       // confidence decides before the knees
 }
 
 // The left knee has followed the right leg (the legs crossed in a side view) and is lost there, while its

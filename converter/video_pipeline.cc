@@ -7,6 +7,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "exporters/registry.h"
 #include "skeleton/anthropometry.h"
 #include "skeleton/body_model.h"
 #include "skeleton/positions_to_rotations.h"
@@ -25,17 +26,20 @@ Facing ParseFacing(const std::string& facing) { return facing == "back" ? Facing
 // The background model the options ask for: the plate, MOG2 for a camera, else the clip's median.
 Expected<BackgroundModel> MakeBackground(const VideoConvertOptions& options, VideoSource* source) {
   if (source->live() && options.background_path.empty()) return AdaptiveBackground();
-  Expected<std::vector<cv::Mat>> samples =
-      source->live() ? std::vector<cv::Mat>{} : source->Sample(options.segmentation.max_background_samples);
-  if (!samples) return std::unexpected(samples.error());
+  // The plate is read first: a wrong path is said before the clip is sampled (a pass through it).
+  cv::Mat plate;
   if (!options.background_path.empty()) {
-    const cv::Mat plate = cv::imread(options.background_path, cv::IMREAD_COLOR);
+    if (auto status = CheckInputFile(options.background_path); !status) return std::unexpected(status.error());
+    plate = cv::imread(options.background_path, cv::IMREAD_COLOR);
     if (plate.empty()) {
       return MakeError(ErrorKind::kInput, fmt::format("{}: cannot read the background plate (PNG or JPEG)",
                                                       options.background_path));
     }
-    return BackgroundFromPlate(plate, *samples, options.segmentation);
   }
+  Expected<std::vector<cv::Mat>> samples =
+      source->live() ? std::vector<cv::Mat>{} : source->Sample(options.segmentation.max_background_samples);
+  if (!samples) return std::unexpected(samples.error());
+  if (!plate.empty()) return BackgroundFromPlate(plate, *samples, options.segmentation);
   return BackgroundFromSamples(*samples, options.segmentation);
 }
 
@@ -165,6 +169,7 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
   if (!model) return std::unexpected(model.error());
   report->segmentation_method = model->method;
   report->background_note = model->note;
+  if (!model->warning.empty()) report->warnings.push_back(model->warning);
 
   // A clip is scanned ahead for its first usable frame. A live stream can be read only once: its first
   // usable frame is taken as it comes; when none comes within the search, the next frame with the person

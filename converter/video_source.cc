@@ -63,6 +63,8 @@ VideoKind VideoKindOf(const std::string& uri) {
   return VideoKind::kFile;
 }
 
+bool IsUrl(const std::string& uri) { return uri.find("://") != std::string::npos; }
+
 Status CheckFpsOption(double fps) {
   constexpr double kMinFps = 0.01, kMaxFps = 1000;
   if (fps >= kMinFps && fps <= kMaxFps) return {};
@@ -81,7 +83,7 @@ Expected<VideoSource> VideoSource::Open(const std::string& uri, const VideoSourc
   state->kind = VideoKindOf(uri);
   state->options = options;
   // A local file is checked first, for a clear message; a URL (rtsp://, http://) goes to FFmpeg as it is.
-  const bool url = uri.find("://") != std::string::npos;
+  const bool url = IsUrl(uri);
   if (state->kind == VideoKind::kFile && !url) {
     if (auto status = CheckInputFile(uri); !status) return std::unexpected(status.error());
   }
@@ -89,6 +91,15 @@ Expected<VideoSource> VideoSource::Open(const std::string& uri, const VideoSourc
     if (url) {
       return MakeError(ErrorKind::kInput, fmt::format("{}: cannot open the stream (no server there, or not a "
                                                       "stream FFmpeg reads)", uri));
+    }
+    if (state->kind == VideoKind::kCamera) {
+      return MakeError(ErrorKind::kInput, fmt::format("{}: cannot open the camera (none with that number, or it is "
+                                                      "in use)", uri));
+    }
+    if (state->kind == VideoKind::kImageSequence) {
+      // OpenCV's sequence starts at number 0 or 1 and runs while the files exist.
+      return MakeError(ErrorKind::kInput, fmt::format("{}: cannot read this image sequence (no image numbered 0 or 1, "
+                                                      "or it does not decode)", uri));
     }
     return MakeError(ErrorKind::kInput, fmt::format("{}: cannot decode this video (not a video FFmpeg "
                                                     "reads, or a file cut off before its index)", uri));

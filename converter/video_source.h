@@ -30,6 +30,8 @@ Status CheckFpsOption(double fps);
 // sequence, anything else a file FFmpeg decodes.
 enum class VideoKind { kFile, kImageSequence, kCamera };
 VideoKind VideoKindOf(const std::string& uri);
+// A network address (rtsp://, http://, ...): FFmpeg opens it; there is no local file to check.
+bool IsUrl(const std::string& uri);
 
 // One open input. Frames are decoded one at a time (never all held in memory). Move-only.
 class VideoSource {

@@ -139,6 +139,16 @@ TEST(VideoSource, MissingOrUndecodableFilesAreInputErrors) {
   const fs::path path = dir / "not_a_video.mp4";
   { std::FILE* f = std::fopen(path.c_str(), "wb"); std::fputs("hello", f); std::fclose(f); }
   EXPECT_EQ(VideoSource::Open(path.string(), {}).error().kind, ErrorKind::kInput);
+  // A sequence or a camera that is not there is named as such, not as an undecodable video.
+  const auto sequence = VideoSource::Open((dir / "frame_%04d.png").string(), {});
+  ASSERT_FALSE(sequence);
+  EXPECT_EQ(sequence.error().kind, ErrorKind::kInput);
+  EXPECT_NE(sequence.error().message.find("cannot read this image sequence"), std::string::npos)
+      << sequence.error().message;
+  const auto camera = VideoSource::Open("camera:97", {});
+  ASSERT_FALSE(camera);
+  EXPECT_EQ(camera.error().kind, ErrorKind::kInput);
+  EXPECT_NE(camera.error().message.find("cannot open the camera"), std::string::npos) << camera.error().message;
   VideoSourceOptions bad;
   bad.max_frames = 0;
   EXPECT_EQ(VideoSource::Open(path.string(), bad).error().kind, ErrorKind::kUsage);

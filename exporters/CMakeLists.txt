@@ -2,6 +2,7 @@
 # nlohmann-json stay private (no third-party type appears in a public header).
 add_library(vid2rig_exporters
   atomic_file.cc
+  signal_cleanup.cc
   body_mesh.cc
   bvh_reader.cc
   bvh_validator.cc
@@ -28,5 +29,5 @@ target_include_directories(vid2rig_exporters PRIVATE ${CMAKE_CURRENT_BINARY_DIR}
 
 vid2rig_add_test(exporters_test
   SOURCES atomic_file_test.cc body_mesh_test.cc bvh_test.cc fbx_test.cc gltf_test.cc joints_json_test.cc registry_test.cc
-          units_test.cc validator_test.cc
+          signal_cleanup_test.cc units_test.cc validator_test.cc
   LIBS vid2rig::exporters TinyGLTF::TinyGLTF assimp::assimp nlohmann_json::nlohmann_json)

@@ -5,8 +5,11 @@
 #include <system_error>
 #include <vector>
 
+#include <fcntl.h>
 #include <fmt/format.h>
 #include <unistd.h>
+
+#include "exporters/signal_cleanup.h"
 
 namespace vid2rig {
 namespace {
@@ -36,6 +39,15 @@ fs::path Beside(const fs::path& path, const char* tag) {
 
 }  // namespace
 
+bool CanCreateFilesIn(const fs::path& folder) {
+  const fs::path probe = Beside(folder / "vid2rig-probe", "probe");
+  const int fd = open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+  if (fd < 0) return false;
+  close(fd);
+  unlink(probe.c_str());
+  return true;
+}
+
 bool SameFile(const fs::path& a, const fs::path& b) {
   std::error_code ec;
   if (fs::equivalent(a, b, ec)) return true;
@@ -59,7 +71,8 @@ Status WriteAtomically(std::span<const fs::path> paths,
     }
   }
   std::vector<fs::path> temporaries;
-  for (const fs::path& path : paths) temporaries.push_back(Beside(path, "tmp"));
+  RemovedOnSignal pending;  // a Ctrl-C from here on removes them
+  for (const fs::path& path : paths) temporaries.push_back(Beside(path, "tmp")), pending.Add(temporaries.back());
   const auto remove_all = [&](const std::vector<fs::path>& files) {
     for (const fs::path& file : files) fs::remove(file, ec);
   };
@@ -74,13 +87,16 @@ Status WriteAtomically(std::span<const fs::path> paths,
     remove_all(temporaries);
     return status;
   }
-  // Commit: the old files are kept as hard links until every rename has succeeded.
+  // Commit: the old files are kept as hard links until every rename has succeeded. Ctrl-C waits for it
+  // (microseconds), so that it cannot leave some outputs replaced and some not.
+  const SignalsHeld held;
   std::vector<fs::path> backups(paths.size());
   std::vector<bool> existed(paths.size(), false);
   for (size_t i = 0; i < paths.size() && status; ++i) {
     existed[i] = fs::exists(paths[i], ec);
     if (existed[i]) {
       backups[i] = Beside(paths[i], "old");
+      pending.Add(backups[i]);
       fs::create_hard_link(paths[i], backups[i], ec);
       if (ec) backups[i].clear();  // no hard links here: this one cannot be restored
     }

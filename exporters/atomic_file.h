@@ -17,9 +17,15 @@ namespace vid2rig {
 // temporary is in its target's folder (so the rename is atomic, on one file system) and ends with the same
 // extension (for writers that pick the format by it, like OpenCV's): ".NAME.PID-N.tmp.EXT". Fails without
 // calling `write` when a folder does not exist, a path is a folder, or two paths name the same file. An
-// exception from `write` removes the temporaries and propagates.
+// exception from `write` removes the temporaries and propagates. So does a signal (Ctrl-C), once
+// RemoveTemporariesOnSignal (signal_cleanup.h) is on.
 Status WriteAtomically(std::span<const std::filesystem::path> paths,
                        const std::function<Status(std::span<const std::filesystem::path> temporaries)>& write);
+
+// Whether a new file can be made in `folder` (it is tried: a hidden probe, created and removed), which
+// permissions, a read-only mount or a pseudo file system (/proc) refuse. A caller can then refuse an output
+// before a long conversion rather than after it.
+bool CanCreateFilesIn(const std::filesystem::path& folder);
 
 // Whether two paths name one file: the same file on disk (hard links too) or, for paths that do not exist
 // yet, the same absolute path once ".", ".." and symlinks of existing folders are resolved.

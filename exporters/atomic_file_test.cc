@@ -1,11 +1,13 @@
 #include "exporters/atomic_file.h"
 
+#include <csignal>
 #include <fstream>
 #include <stdexcept>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include "exporters/signal_cleanup.h"
 #include "exporters/test_files.h"
 
 namespace vid2rig {
@@ -106,6 +108,15 @@ TEST(WriteAtomically, SeveralFilesAreAllReplacedOrNoneIs) {
   EXPECT_EQ(FilesIn(folder.path()), 2u);
 }
 
+// The probe that lets convert refuse an output folder before a long conversion, not after it.
+TEST(CanCreateFilesIn, TriesAndLeavesNothing) {
+  testing::ScratchFolder folder;
+  EXPECT_TRUE(CanCreateFilesIn(folder.path()));
+  EXPECT_EQ(FilesIn(folder.path()), 0u) << "the probe was left";
+  EXPECT_FALSE(CanCreateFilesIn(folder / "missing"));
+  EXPECT_FALSE(CanCreateFilesIn("/proc"));  // a pseudo file system takes no new files, even from root
+}
+
 TEST(WriteAtomically, TheSameFileTwiceIsRefused) {
   testing::ScratchFolder folder;
   const std::vector<fs::path> paths = {folder / "clip.mp4", folder.path() / "." / "clip.mp4"};
@@ -138,6 +149,30 @@ TEST(WriteAtomically, AnExceptionRemovesTheTemporariesAndPropagates) {
                std::runtime_error);
   EXPECT_EQ(testing::ReadText(path), "old");
   EXPECT_EQ(FilesIn(folder.path()), 1u);
+}
+
+// Ctrl-C while the outputs are being written (a long FBX export) used to leave the hidden temporaries.
+// The death test's child gets the signal mid-write; the folder then holds only the old file. It must be
+// forked (gtest's default "fast" style), sharing this folder: a re-executed child would make its own,
+// named by its pid, and the test would pass without the handler.
+TEST(WriteAtomicallyDeathTest, ASignalMidWriteRemovesTheTemporariesAndStillKills) {
+  ASSERT_EQ(GTEST_FLAG_GET(death_test_style), "fast");
+  testing::ScratchFolder folder;
+  const fs::path paths[] = {folder / "walk.bvh", folder / "walk.glb"};
+  ASSERT_TRUE(WriteText(paths[0], "old"));
+  EXPECT_EXIT(
+      {
+        RemoveTemporariesOnSignal();
+        (void)WriteAtomically(paths, [](std::span<const fs::path> temporaries) -> Status {
+          for (const fs::path& temporary : temporaries) (void)WriteText(temporary, "half");
+          std::raise(SIGINT);
+          return {};
+        });
+        std::exit(0);  // not reached: the signal still ends the process
+      },
+      ::testing::KilledBySignal(SIGINT), "");
+  EXPECT_EQ(testing::ReadText(paths[0]), "old");
+  EXPECT_EQ(FilesIn(folder.path()), 1u) << "a temporary was left";
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 
 #include "exporters/gltf.h"
 #include "exporters/process.h"
+#include "exporters/signal_cleanup.h"
 #include "glb_to_fbx_script.h"  // generated from exporters/blender/glb_to_fbx.py: kGlbToFbxScript
 
 namespace vid2rig {
@@ -23,12 +24,18 @@ std::string FindBlender(const ExportOptions& options) {
 
 namespace {
 
-// A private scratch folder that removes itself.
+// A private scratch folder that removes itself, and is removed on Ctrl-C with the files `Add` names (a
+// Blender export takes seconds, long enough to be interrupted).
 struct ScratchDir {
   fs::path path;
+  RemovedOnSignal on_signal;
   ScratchDir() {
     std::string pattern = (fs::temp_directory_path() / "vid2rig-fbx-XXXXXX").string();
-    if (mkdtemp(pattern.data())) path = pattern;
+    if (mkdtemp(pattern.data())) path = pattern, on_signal.Add(path);
+  }
+  fs::path Add(const char* name) {
+    on_signal.Add(path / name);
+    return path / name;
   }
   ~ScratchDir() {
     std::error_code ec;
@@ -53,8 +60,8 @@ Status WriteFbx(const Take& take, const ExportOptions& options, std::ostream& ou
   }
   ScratchDir scratch;
   if (scratch.path.empty()) return MakeError(ErrorKind::kOutput, "FBX export: cannot create a temporary folder");
-  const fs::path glb = scratch.path / "take.glb", fbx = scratch.path / "take.fbx";
-  const fs::path script = scratch.path / "glb_to_fbx.py", log = scratch.path / "blender.log";
+  const fs::path glb = scratch.Add("take.glb"), fbx = scratch.Add("take.fbx");
+  const fs::path script = scratch.Add("glb_to_fbx.py"), log = scratch.Add("blender.log");
   {
     std::ofstream glb_out(glb, std::ios::binary);
     if (auto status = WriteGlb(take, options, glb_out); !status) return status;

@@ -2,6 +2,7 @@
 
 #include <cstdlib>
 #include <fstream>
+#include <optional>
 #include <sstream>
 
 #include <fcntl.h>
@@ -10,6 +11,8 @@
 #include <unistd.h>
 
 #include <fmt/format.h>
+
+#include "exporters/signal_cleanup.h"
 
 extern char** environ;
 
@@ -68,7 +71,18 @@ Expected<int> RunProcess(const std::vector<std::string>& argv, const std::filesy
     env.push_back(nullptr);
   }
   pid_t pid = 0;
-  const int rc = posix_spawnp(&pid, args[0], &actions, nullptr, args.data(), environment ? env.data() : environ);
+  int rc = 0;
+  std::optional<ChildStoppedOnSignal> stopped_on_signal;  // Ctrl-C: it must not write into removed scratch
+  {
+    const SignalsHeld held;  // until the handler knows the child
+    posix_spawnattr_t attributes;
+    posix_spawnattr_init(&attributes);
+    posix_spawnattr_setsigmask(&attributes, &held.previous_mask());
+    posix_spawnattr_setflags(&attributes, POSIX_SPAWN_SETSIGMASK);
+    rc = posix_spawnp(&pid, args[0], &actions, &attributes, args.data(), environment ? env.data() : environ);
+    posix_spawnattr_destroy(&attributes);
+    if (rc == 0) stopped_on_signal.emplace(pid);
+  }
   posix_spawn_file_actions_destroy(&actions);
   if (rc != 0) return MakeError(ErrorKind::kInternal, fmt::format("cannot start {}", argv[0]));
   int status = 0;

@@ -12,8 +12,10 @@ import json
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
+import time
 
 SKIP = 77
 INSTALL_HINT = "run scripts/install-deps.sh --test"
@@ -408,6 +410,60 @@ def fbx_without_blender(ctx):
         ctx.fail(f"vid2rig convert to .fbx without Blender left {', '.join(left)} behind")
 
 
+def interrupted_fbx_export(ctx):
+    """Ctrl-C during a long FBX export (Blender runs for seconds) stops Blender and leaves nothing behind:
+    no hidden temporary beside the outputs, no scratch folder in $TMPDIR, the older output untouched; and
+    vid2rig dies of the signal, as a shell expects (docs/errors.md)."""
+    bvh = ctx.out("body_model.bvh")
+    with open(bvh, "w") as f:
+        f.write(body_model_bvh_text())
+    out_dir, tmp_dir = ctx.out("out"), ctx.out("tmp")
+    os.makedirs(out_dir)
+    os.makedirs(tmp_dir)
+    old_bvh = os.path.join(out_dir, "x.bvh")
+    with open(old_bvh, "w") as f:
+        f.write("precious\n")
+    # A Blender that says it started, then works for a long time (and would write into its scratch).
+    started = ctx.out("blender-started")
+    fake = ctx.out("fake-blender")
+    with open(fake, "w") as f:
+        f.write(f"#!/bin/sh\necho $$ > '{started}'\nexec sleep 60\n")
+    os.chmod(fake, 0o755)
+    env = dict(os.environ, VID2RIG_BLENDER=fake, TMPDIR=tmp_dir)
+    process = subprocess.Popen([ctx.vid2rig, "convert", bvh, "-o", old_bvh, "-o", os.path.join(out_dir, "x.fbx")],
+                               env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.time() + 60
+    while not os.path.exists(started) and process.poll() is None and time.time() < deadline:
+        time.sleep(0.05)
+    if not os.path.exists(started):
+        process.kill()
+        ctx.fail("the fake Blender never started", process.communicate()[1].decode().splitlines()[-3:])
+        return
+    time.sleep(0.2)
+    os.killpg(process.pid, signal.SIGINT)  # what Ctrl-C does: the whole foreground group
+    try:
+        process.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        ctx.fail("vid2rig did not end within 20 s of Ctrl-C")
+    if process.returncode != -signal.SIGINT:
+        ctx.fail(f"vid2rig ended with {process.returncode} after Ctrl-C, not by SIGINT")
+    left = os.listdir(out_dir)
+    if sorted(left) != ["x.bvh"]:
+        ctx.fail(f"Ctrl-C left {', '.join(n for n in left if n != 'x.bvh')} beside the outputs")
+    if open(old_bvh).read() != "precious\n":
+        ctx.fail("Ctrl-C replaced the older x.bvh")
+    if os.listdir(tmp_dir):
+        ctx.fail(f"Ctrl-C left {', '.join(os.listdir(tmp_dir))} in TMPDIR")
+    blender_pid = int(open(started).read())
+    try:
+        os.kill(blender_pid, 0)
+        ctx.fail("Blender still runs after Ctrl-C")
+        os.kill(blender_pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+
+
 def cli_refusals(ctx):
     """Bad input gets one clear line on stderr and its documented exit code; nothing is written, and an
     existing output is never destroyed (docs/errors.md), by convert or synth."""
@@ -438,6 +494,9 @@ def cli_refusals(ctx):
         ("bad option value", [bvh, "-o", ctx.out("a.bvh"), "--subject-height", "17"], 2),
         ("clip longer than --max-frames", [empty_video, "-o", precious, "--max-frames", "4"], 3),
         ("frames larger than --max-size", [empty_video, "-o", precious, "--max-size", "200"], 3),
+        ("an output option no output reads", [bvh, "-o", ctx.out("a.bvh"), "--no-mesh"], 2),
+        ("a mocap file as a URL", ["https://example.org/walk.bvh", "-o", ctx.out("a.bvh")], 2),
+        ("an image sequence with no images", [ctx.out("frames/%04d.png"), "-o", ctx.out("a.bvh")], 3),
     ]
     # synth: the video, truth and plate are all written or none is.
     precious_video = ctx.out("precious.mp4")
@@ -558,7 +617,8 @@ def cli_help(ctx):
 
 TESTS = {t.__name__: t for t in (khronos_validator_foreign_files, blender_bvh_roundtrip, blender_glb_import,
                                  fbx_roundtrip, assimp_cli_reads_ours, validate_shared_files,
-                                 fbx_without_blender, cli_refusals, truncated_video, several_people, cli_help)}
+                                 fbx_without_blender, interrupted_fbx_export, cli_refusals, truncated_video,
+                                 several_people, cli_help)}
 
 
 def main():

@@ -1,0 +1,107 @@
+#include "exporters/signal_cleanup.h"
+
+#include <cerrno>
+#include <csignal>
+#include <cstdlib>
+#include <optional>
+#include <string>
+
+#include <sys/types.h>
+
+#include <gtest/gtest.h>
+
+#include "exporters/process.h"
+#include "exporters/test_files.h"
+
+namespace vid2rig {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Death tests fork (gtest's default "fast" style): the child shares the parent's scratch folder, which a
+// re-executed child would create anew under its own pid (and the tests would pass without the handler).
+class RemovedOnSignalDeathTest : public ::testing::Test {
+ protected:
+  void SetUp() override { ASSERT_EQ(GTEST_FLAG_GET(death_test_style), "fast"); }
+};
+
+// The FBX exporter's case: a scratch folder registered before its files. A signal removes the files, then
+// the emptied folder, and still ends the process by that signal; a path nobody registered stays.
+TEST_F(RemovedOnSignalDeathTest, ASignalRemovesFilesThenTheirFolderAndStillKills) {
+  testing::ScratchFolder folder;
+  const fs::path scratch = folder / "scratch", kept = folder / "kept.txt";
+  testing::WriteText(kept, "mine");
+  EXPECT_EXIT(
+      {
+        RemoveTemporariesOnSignal();
+        fs::create_directory(scratch);
+        RemovedOnSignal on_signal;
+        on_signal.Add(scratch);
+        for (const char* name : {"take.glb", "blender.log"}) {
+          testing::WriteText(scratch / name, "half");
+          on_signal.Add(scratch / name);
+        }
+        std::raise(SIGTERM);
+        std::exit(0);  // not reached
+      },
+      ::testing::KilledBySignal(SIGTERM), "");
+  EXPECT_FALSE(fs::exists(scratch));
+  EXPECT_EQ(testing::ReadText(kept), "mine");
+}
+
+// Blender is running when the signal comes (here a shell that signals its parent, then waits as Blender
+// would): the child is stopped before the scratch is removed, so nothing writes into it afterwards, and
+// no Blender is left running. The shell signals at once, maybe before RunProcess has named it to the
+// handler: RunProcess holds the signals back until it has (under load this failed without that).
+TEST_F(RemovedOnSignalDeathTest, TheRunningChildIsStoppedFirst) {
+  testing::ScratchFolder folder;
+  const fs::path scratch = folder / "scratch", pid_file = folder / "child.pid";
+  EXPECT_EXIT(
+      {
+        RemoveTemporariesOnSignal();
+        fs::create_directory(scratch);
+        RemovedOnSignal on_signal;
+        on_signal.Add(scratch);
+        on_signal.Add(scratch / "blender.log");
+        (void)RunProcess({"sh", "-c", "echo $$ > '" + pid_file.string() + "'; kill -TERM $PPID; exec sleep 30"},
+                         scratch / "blender.log");
+        std::exit(0);  // not reached
+      },
+      ::testing::KilledBySignal(SIGTERM), "");
+  EXPECT_FALSE(fs::exists(scratch));
+  const pid_t child = static_cast<pid_t>(std::stol(testing::ReadText(pid_file)));
+  ASSERT_GT(child, 0);
+  errno = 0;
+  EXPECT_NE(kill(child, 0), 0) << "the child still runs";
+  EXPECT_EQ(errno, ESRCH);
+}
+
+// Once its owner is done with them (the object gone), a path is the owner's again: a later signal leaves it.
+// And a signal the caller ignores (nohup) stays ignored: the process lives on.
+TEST_F(RemovedOnSignalDeathTest, APathIsNoLongerRemovedOnceReleased) {
+  testing::ScratchFolder folder;
+  const fs::path output = folder / "walk.bvh";
+  EXPECT_EXIT(
+      {
+        RemoveTemporariesOnSignal();
+        testing::WriteText(output, "renamed into place");
+        std::optional<RemovedOnSignal> on_signal(std::in_place);
+        on_signal->Add(output);
+        on_signal.reset();
+        std::raise(SIGINT);
+        std::exit(0);
+      },
+      ::testing::KilledBySignal(SIGINT), "");
+  EXPECT_EQ(testing::ReadText(output), "renamed into place");
+  EXPECT_EXIT(
+      {
+        std::signal(SIGHUP, SIG_IGN);
+        RemoveTemporariesOnSignal();
+        std::raise(SIGHUP);
+        std::exit(7);
+      },
+      ::testing::ExitedWithCode(7), "");
+}
+
+}  // namespace
+}  // namespace vid2rig
