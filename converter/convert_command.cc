@@ -1,6 +1,7 @@
 #include "converter/convert_command.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -8,6 +9,7 @@
 #include <filesystem>
 
 #include <fmt/format.h>
+#include <unistd.h>
 
 #include "converter/commands.h"
 #include "converter/video_pipeline.h"
@@ -73,6 +75,39 @@ Expected<Take> ReadMocap(const ConvertOptions& options) {
   return take;
 }
 
+// On a terminal, one line that says what the pipeline is doing, redrawn at most five times a second and
+// cleared before anything else is printed; in a pipe or a log, nothing (a line per frame would swamp it).
+class ProgressLine {
+ public:
+  explicit ProgressLine(bool on) : on_(on) {}
+  ProgressLine(const ProgressLine&) = delete;
+  ProgressLine& operator=(const ProgressLine&) = delete;
+  ~ProgressLine() { Clear(); }
+
+  void Show(std::string_view stage, int64_t done, int64_t total) {
+    if (!on_) return;
+    const auto now = std::chrono::steady_clock::now();
+    const bool last = total > 0 && done >= total;
+    if (shown_ && stage == stage_ && !last && now - drawn_ < std::chrono::milliseconds(200)) return;
+    drawn_ = now, stage_ = stage, shown_ = true;
+    // A container's frame count is an estimate: never "frame 76 of 75".
+    const std::string count = total > 0 ? fmt::format(": frame {} of {}", done, std::max(done, total))
+                              : total < 0 ? fmt::format(": frame {}", done) : std::string();
+    std::fprintf(stderr, "\rvid2rig: %.*s%s\033[K", static_cast<int>(stage.size()), stage.data(), count.c_str());
+    std::fflush(stderr);
+  }
+  void Clear() {
+    if (shown_) std::fputs("\r\033[K", stderr), std::fflush(stderr);
+    shown_ = false;
+  }
+
+ private:
+  bool on_;
+  bool shown_ = false;
+  std::string stage_;
+  std::chrono::steady_clock::time_point drawn_;
+};
+
 // Runs the vision pipeline and tells the user on stderr what it decided (method, first frame, facing).
 Expected<Take> ReadVideo(const ConvertOptions& options) {
   VideoConvertOptions video;
@@ -88,8 +123,11 @@ Expected<Take> ReadVideo(const ConvertOptions& options) {
   if (options.smoothing == "oneeuro") video.smoothing.method = SmoothingMethod::kOneEuro;
   if (options.smoothing == "butterworth") video.smoothing.method = SmoothingMethod::kButterworth;
   if (options.smooth_cutoff_hz) video.smoothing.cutoff_hz = *options.smooth_cutoff_hz;
+  ProgressLine progress(isatty(STDERR_FILENO) == 1);
+  video.progress = [&progress](std::string_view stage, int64_t done, int64_t total) { progress.Show(stage, done, total); };
   VideoConvertReport report;
   Expected<Take> take = ConvertVideo(video, &report);
+  progress.Clear();
   if (!take) return take;
   std::string facing = std::string(FacingName(report.facing));
   if (options.facing == "auto") {

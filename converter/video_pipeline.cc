@@ -165,6 +165,7 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
     return MakeError(ErrorKind::kInput, fmt::format("{}: {} frame(s): a clip needs at least {} frames to track",
                                                     options.input, source->frame_count(), options.min_frames));
   }
+  if (options.progress) options.progress("background", 0, 0);
   Expected<BackgroundModel> model = MakeBackground(options, &*source);
   if (!model) return std::unexpected(model.error());
   report->segmentation_method = model->method;
@@ -176,6 +177,7 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
   // in view (the best-scoring one has gone by).
   int first_frame = -1;
   if (!source->live()) {
+    if (options.progress) options.progress("finding the first frame", 0, 0);
     Expected<int> found = FindFirstFrame(options, *model, report);
     if (!found) return std::unexpected(found.error());
     first_frame = *found;
@@ -240,6 +242,7 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
       continue;
     }
     poses.push_back(tracker->Track(gray, mask, frame));
+    if (options.progress) options.progress("tracking", index + 1, source->live() ? -1 : source->frame_count());
   }
   if (first_frame < 0) {  // a live stream that ended before its first frame was found
     if (live_search.best < 0) return std::unexpected(live_search.NoPerson(static_cast<int>(poses.size()), *model));
@@ -272,6 +275,7 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
       const cv::Mat mask = before[index].mask_png.empty() ? cv::Mat() : cv::imdecode(before[index].mask_png, cv::IMREAD_GRAYSCALE);
       poses[index] = backward.Track(Gray(bgr), mask, bgr);
       before[index] = {};
+      if (options.progress) options.progress("tracking back", static_cast<int64_t>(before.size()) - index, before.size());
     }
   }
   ReportLostRanges(lost, report);
@@ -285,6 +289,7 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
                                            options.smoothing.cutoff_hz, fps, ButterworthMaxCutoffHz(fps)));
   }
   SmoothPoses2D(&poses, fps, options.smoothing);
+  if (options.progress) options.progress("depth", 0, 0);
   const BodyScale scale = EstimateBodyScale(poses, options.subject_height_m, first_frame);
   Expected<std::vector<Pose3D>> lifted = LiftSequence(poses, fps, scale, report->facing, options.lift);
   if (!lifted) return std::unexpected(lifted.error());

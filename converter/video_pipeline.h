@@ -5,7 +5,9 @@
 //   rotations. The pipeline owns the loop over frames and the I/O (video, plate); stages hold none.
 #pragma once
 
+#include <functional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "converter/facing.h"
@@ -33,6 +35,11 @@ struct VideoConvertOptions {
   TrackerOptions tracker;
   SmoothingOptions smoothing;
   LiftOptions lift;
+  // Called as the work goes on, for a user watching a long clip: the stage ("background", "finding the
+  // first frame", "tracking", "tracking back", "depth"), and frames done of `total` (-1: unknown, a live
+  // input; 0: a stage not counted in frames, called once as it starts).
+  // On the pipeline's thread; empty: not called.
+  std::function<void(std::string_view stage, int64_t done, int64_t total)> progress;
 
   Status Check() const;
 };

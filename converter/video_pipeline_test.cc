@@ -101,6 +101,7 @@ class VideoPipeline : public ::testing::Test {
     options.input = clip_.frames_pattern;
     options.facing = "front";
     options.background_path = clip_.plate_path;
+    options.progress = progress_;
     auto take = ConvertVideo(options, &report_);
     ASSERT_TRUE(take) << take.error().message;
     take_ = std::move(*take);
@@ -108,12 +109,34 @@ class VideoPipeline : public ::testing::Test {
     ASSERT_TRUE(scores) << scores.error().message;
     scores_ = *scores;
   }
+  std::function<void(std::string_view, int64_t, int64_t)> progress_;
   vid2rig::testing::ScratchFolder folder_;
   RenderedClip clip_;
   VideoConvertReport report_;
   Take take_;
   EvalReport scores_;
 };
+
+// Progress for the command line's terminal line: each stage in order, and the tracking counted frame by
+// frame up to the clip's length.
+TEST_F(VideoPipeline, ReportsItsProgressStageByStage) {
+  std::vector<std::string> stages;
+  std::vector<int64_t> tracked;
+  int64_t total = 0;
+  progress_ = [&](std::string_view stage, int64_t done, int64_t of) {
+    if (stages.empty() || stages.back() != stage) stages.emplace_back(stage);
+    if (stage == "tracking") tracked.push_back(done), total = of;
+  };
+  SynthOptions synth;
+  synth.width_px = 320;
+  synth.height_px = 240;
+  Convert(synth, 12);
+  EXPECT_EQ(stages, (std::vector<std::string>{"background", "finding the first frame", "tracking", "depth"}));
+  const int frames = report_.frames;
+  ASSERT_EQ(static_cast<int>(tracked.size()), frames - 1);  // each frame after the first, where joints are placed
+  for (size_t i = 0; i < tracked.size(); ++i) EXPECT_EQ(tracked[i], static_cast<int64_t>(i) + 2);
+  EXPECT_EQ(total, frames);
+}
 
 TEST_F(VideoPipeline, MarchingFigureIsTrackedAndLifted) {
   SynthOptions synth;

@@ -1,6 +1,8 @@
 #include "exporters/atomic_file.h"
 
 #include <atomic>
+#include <cerrno>
+#include <optional>
 #include <string>
 #include <system_error>
 #include <vector>
@@ -40,12 +42,18 @@ fs::path Beside(const fs::path& path, const char* tag) {
 }  // namespace
 
 bool CanCreateFilesIn(const fs::path& folder) {
-  const fs::path probe = Beside(folder / "vid2rig-probe", "probe");
-  const int fd = open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
-  if (fd < 0) return false;
-  close(fd);
-  unlink(probe.c_str());
-  return true;
+  for (int attempt = 0; attempt < 4; ++attempt) {  // a probe left by a killed run of the same pid: the next name
+    const fs::path probe = Beside(folder / "vid2rig-probe", "probe");
+    RemovedOnSignal on_signal;
+    on_signal.Add(probe);
+    const int fd = open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+    if (fd < 0 && errno == EEXIST) continue;
+    if (fd < 0) return false;
+    close(fd);
+    unlink(probe.c_str());
+    return true;
+  }
+  return false;
 }
 
 bool SameFile(const fs::path& a, const fs::path& b) {
@@ -70,6 +78,9 @@ Status WriteAtomically(std::span<const fs::path> paths,
       }
     }
   }
+  // Declared before `pending`, so that signals stay held until its paths are released: a signal held back
+  // during the commit must not then remove a backup kept as the only copy of an old file.
+  std::optional<SignalsHeld> held;
   std::vector<fs::path> temporaries;
   RemovedOnSignal pending;  // a Ctrl-C from here on removes them
   for (const fs::path& path : paths) temporaries.push_back(Beside(path, "tmp")), pending.Add(temporaries.back());
@@ -89,7 +100,7 @@ Status WriteAtomically(std::span<const fs::path> paths,
   }
   // Commit: the old files are kept as hard links until every rename has succeeded. Ctrl-C waits for it
   // (microseconds), so that it cannot leave some outputs replaced and some not.
-  const SignalsHeld held;
+  held.emplace();
   std::vector<fs::path> backups(paths.size());
   std::vector<bool> existed(paths.size(), false);
   for (size_t i = 0; i < paths.size() && status; ++i) {

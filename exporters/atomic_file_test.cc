@@ -162,6 +162,7 @@ TEST(WriteAtomicallyDeathTest, ASignalMidWriteRemovesTheTemporariesAndStillKills
   ASSERT_TRUE(WriteText(paths[0], "old"));
   EXPECT_EXIT(
       {
+        std::signal(SIGINT, SIG_DFL);  // ignored when the suite runs as a script's background job
         RemoveTemporariesOnSignal();
         (void)WriteAtomically(paths, [](std::span<const fs::path> temporaries) -> Status {
           for (const fs::path& temporary : temporaries) (void)WriteText(temporary, "half");

@@ -85,6 +85,12 @@ Expected<int> RunProcess(const std::vector<std::string>& argv, const std::filesy
   }
   posix_spawn_file_actions_destroy(&actions);
   if (rc != 0) return MakeError(ErrorKind::kInternal, fmt::format("cannot start {}", argv[0]));
+  // Waited for without reaping first, so that the signal handler never names a pid already reused.
+  siginfo_t info{};
+  while (waitid(P_PID, static_cast<id_t>(pid), &info, WEXITED | WNOWAIT) < 0) {
+    if (errno != EINTR) return MakeError(ErrorKind::kInternal, fmt::format("lost track of {}", argv[0]));
+  }
+  stopped_on_signal.reset();
   int status = 0;
   while (waitpid(pid, &status, 0) < 0) {
     if (errno != EINTR) return MakeError(ErrorKind::kInternal, fmt::format("lost track of {}", argv[0]));

@@ -23,8 +23,11 @@ enum SlotState : int { kFree, kWriting, kReady, kRemoving };
 char g_path[kSlots][PATH_MAX];
 std::atomic<int> g_state[kSlots];
 std::atomic<pid_t> g_child{0};  // the running child (Blender), stopped first so it writes nothing more
+std::atomic<int> g_held{0};     // live SignalsHeld, on any thread: a handler on another thread waits for them
+std::atomic<bool> g_cleaning{false};
 constexpr int kSignals[] = {SIGINT, SIGTERM, SIGHUP};
-static_assert(std::atomic<int>::is_always_lock_free && std::atomic<pid_t>::is_always_lock_free,
+static_assert(std::atomic<int>::is_always_lock_free && std::atomic<pid_t>::is_always_lock_free &&
+                  std::atomic<bool>::is_always_lock_free,
               "the signal handler reads these");
 
 // SIGTERM, then up to 2 s for it to end (Blender saves nothing on the way out), then SIGKILL.
@@ -40,6 +43,14 @@ void StopChild(pid_t pid) {
 }
 
 extern "C" void RemoveAndDie(int signal_number) {
+  // A second signal, on another thread while the first is cleaning up: the first one ends the process.
+  if (g_cleaning.exchange(true)) {
+    for (;;) pause();
+  }
+  // A commit or a spawn that holds the signals back on its thread (TBB's workers do not) finishes first:
+  // microseconds, and never more than 2 s.
+  const timespec millisecond{0, 1'000'000};
+  for (int i = 0; i < 2000 && g_held.load() > 0; ++i) nanosleep(&millisecond, nullptr);
   if (const pid_t child = g_child.exchange(0); child > 0) StopChild(child);
   for (int pass = 0; pass < 2; ++pass) {  // files first, then their folders (empty by then)
     for (int slot = 0; slot < kSlots; ++slot) {
@@ -99,7 +110,11 @@ SignalsHeld::SignalsHeld() {
   sigemptyset(&held);
   for (int signal_number : kSignals) sigaddset(&held, signal_number);
   pthread_sigmask(SIG_BLOCK, &held, &previous_mask_);
+  ++g_held;  // after the block: a handler on this thread would wait for itself
 }
-SignalsHeld::~SignalsHeld() { pthread_sigmask(SIG_SETMASK, &previous_mask_, nullptr); }
+SignalsHeld::~SignalsHeld() {
+  --g_held;
+  pthread_sigmask(SIG_SETMASK, &previous_mask_, nullptr);
+}
 
 }  // namespace vid2rig

@@ -43,8 +43,10 @@ class ChildStoppedOnSignal {
   ~ChildStoppedOnSignal();
 };
 
-// Holds back the handled signals on this thread while it lives (they arrive when it ends); `previous_mask`
-// is the mask to give a spawned child, so that it does not start with them blocked.
+// Holds back the handled signals while it lives: on this thread they arrive when it ends, and a handler
+// that runs on another thread (OpenCV's TBB workers do not block them) waits for it, up to 2 s. Keep it to
+// a few system calls. `previous_mask` is the mask to give a spawned child, so that it does not start with
+// them blocked.
 class SignalsHeld {
  public:
   SignalsHeld();

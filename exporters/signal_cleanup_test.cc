@@ -1,12 +1,16 @@
 #include "exporters/signal_cleanup.h"
 
+#include <atomic>
 #include <cerrno>
+#include <chrono>
 #include <csignal>
 #include <cstdlib>
 #include <optional>
 #include <string>
+#include <thread>
 
 #include <sys/types.h>
+#include <unistd.h>
 
 #include <gtest/gtest.h>
 
@@ -56,6 +60,7 @@ TEST_F(RemovedOnSignalDeathTest, ASignalRemovesFilesThenTheirFolderAndStillKills
 TEST_F(RemovedOnSignalDeathTest, TheRunningChildIsStoppedFirst) {
   testing::ScratchFolder folder;
   const fs::path scratch = folder / "scratch", pid_file = folder / "child.pid";
+  const auto start = std::chrono::steady_clock::now();
   EXPECT_EXIT(
       {
         RemoveTemporariesOnSignal();
@@ -68,12 +73,43 @@ TEST_F(RemovedOnSignalDeathTest, TheRunningChildIsStoppedFirst) {
         std::exit(0);  // not reached
       },
       ::testing::KilledBySignal(SIGTERM), "");
+  // A child left running keeps gtest's pipe open, and the death test then waits out its 30 s.
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(10));
   EXPECT_FALSE(fs::exists(scratch));
   const pid_t child = static_cast<pid_t>(std::stol(testing::ReadText(pid_file)));
   ASSERT_GT(child, 0);
   errno = 0;
   EXPECT_NE(kill(child, 0), 0) << "the child still runs";
   EXPECT_EQ(errno, ESRCH);
+}
+
+// A commit holds the signals back on its thread, but a signal may land on another one (OpenCV's TBB
+// workers): that handler waits for the commit, which releases its paths (renamed into place) before it
+// lets signals through. Here the commit's "temporary" stays on disk, as a renamed output would.
+TEST_F(RemovedOnSignalDeathTest, AHandlerOnAnotherThreadWaitsForAHeldCommit) {
+  testing::ScratchFolder folder;
+  const fs::path output = folder / "walk.bvh";
+  EXPECT_EXIT(
+      {
+        RemoveTemporariesOnSignal();
+        // Started before the hold, as a worker is (a thread takes its creator's signal mask).
+        std::atomic<bool> go{false};
+        std::thread([&go] {
+          while (!go) std::this_thread::yield();
+          std::raise(SIGTERM);  // the handler runs on this thread
+        }).detach();
+        {
+          std::optional<SignalsHeld> held(std::in_place);
+          RemovedOnSignal pending;
+          testing::WriteText(output, "committed");
+          pending.Add(output);
+          go = true;
+          std::this_thread::sleep_for(std::chrono::milliseconds(200));
+        }  // `pending` released, then `held`
+        for (;;) pause();  // the handler ends the process
+      },
+      ::testing::KilledBySignal(SIGTERM), "");
+  EXPECT_EQ(testing::ReadText(output), "committed");
 }
 
 // Once its owner is done with them (the object gone), a path is the owner's again: a later signal leaves it.
@@ -83,6 +119,7 @@ TEST_F(RemovedOnSignalDeathTest, APathIsNoLongerRemovedOnceReleased) {
   const fs::path output = folder / "walk.bvh";
   EXPECT_EXIT(
       {
+        std::signal(SIGINT, SIG_DFL);  // ignored when the suite runs as a script's background job
         RemoveTemporariesOnSignal();
         testing::WriteText(output, "renamed into place");
         std::optional<RemovedOnSignal> on_signal(std::in_place);

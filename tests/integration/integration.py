@@ -10,6 +10,7 @@ import argparse
 import glob
 import json
 import os
+import pty
 import re
 import shutil
 import signal
@@ -411,9 +412,10 @@ def fbx_without_blender(ctx):
 
 
 def interrupted_fbx_export(ctx):
-    """Ctrl-C during a long FBX export (Blender runs for seconds) stops Blender and leaves nothing behind:
-    no hidden temporary beside the outputs, no scratch folder in $TMPDIR, the older output untouched; and
-    vid2rig dies of the signal, as a shell expects (docs/errors.md)."""
+    """Ctrl-C during a long FBX export (Blender runs for seconds) leaves nothing behind: no hidden temporary
+    beside the outputs, no scratch folder in $TMPDIR, the older output untouched; and vid2rig dies of the
+    signal, as a shell expects (docs/errors.md). Ctrl-C reaches Blender too, as in a terminal, so this does
+    not show that vid2rig stops it: RemovedOnSignalDeathTest.TheRunningChildIsStoppedFirst does."""
     bvh = ctx.out("body_model.bvh")
     with open(bvh, "w") as f:
         f.write(body_model_bvh_text())
@@ -430,22 +432,33 @@ def interrupted_fbx_export(ctx):
         f.write(f"#!/bin/sh\necho $$ > '{started}'\nexec sleep 60\n")
     os.chmod(fake, 0o755)
     env = dict(os.environ, VID2RIG_BLENDER=fake, TMPDIR=tmp_dir)
+    # Its own session, so that the signal goes to its group only; SIGINT at its default, for ctest may run
+    # in the background of a script, which ignores it.
     process = subprocess.Popen([ctx.vid2rig, "convert", bvh, "-o", old_bvh, "-o", os.path.join(out_dir, "x.fbx")],
-                               env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+                               env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+
+    def kill_group():  # nothing left running when a check fails
+        try:
+            os.killpg(process.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        process.wait()
     deadline = time.time() + 60
     while not os.path.exists(started) and process.poll() is None and time.time() < deadline:
         time.sleep(0.05)
     if not os.path.exists(started):
-        process.kill()
-        ctx.fail("the fake Blender never started", process.communicate()[1].decode().splitlines()[-3:])
+        kill_group()
+        ctx.fail("the fake Blender never started", process.stderr.read().decode().splitlines()[-3:])
         return
     time.sleep(0.2)
     os.killpg(process.pid, signal.SIGINT)  # what Ctrl-C does: the whole foreground group
     try:
         process.wait(timeout=20)
     except subprocess.TimeoutExpired:
-        process.kill()
+        kill_group()
         ctx.fail("vid2rig did not end within 20 s of Ctrl-C")
+        return
     if process.returncode != -signal.SIGINT:
         ctx.fail(f"vid2rig ended with {process.returncode} after Ctrl-C, not by SIGINT")
     left = os.listdir(out_dir)
@@ -601,6 +614,42 @@ def several_people(ctx):
         ctx.fail(f"{frames} BVH frames for a {expected}-frame clip")
 
 
+def progress_on_a_terminal(ctx):
+    """On a terminal, a video conversion shows one progress line that counts the frames and is cleared
+    before the summary; in a pipe or a log, stderr has no progress at all (docs/errors.md)."""
+    bvh = ctx.body_model_bvh()
+    clip, plate = ctx.out("clip.mp4"), ctx.out("clip.plate.png")
+    ctx.run([ctx.vid2rig, "synth", bvh, "-o", clip, "--truth", ctx.out("clip.truth.json"), "--frames", "20",
+             "--size", "320x240", "--background-plate", plate])
+    args = [ctx.vid2rig, "convert", clip, "-o", ctx.out("clip.bvh"), "--background", plate, "--facing", "front"]
+    piped = ctx.run(args, check=False)
+    if piped.returncode != 0:
+        raise Failed(f"exit {piped.returncode}", piped.stderr.splitlines()[-3:])
+    if "\r" in piped.stderr or "frame 1" in piped.stderr:
+        ctx.fail("progress went to a pipe", piped.stderr.splitlines()[:3])
+    leader, follower = pty.openpty()
+    process = subprocess.Popen(args, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=follower)
+    os.close(follower)
+    seen = b""
+    while True:  # read as it comes: a full pty buffer would block the program
+        try:
+            chunk = os.read(leader, 4096)
+        except OSError:  # EIO: the program closed its end
+            break
+        if not chunk:
+            break
+        seen += chunk
+    os.close(leader)
+    if process.wait(timeout=300) != 0:
+        raise Failed(f"exit {process.returncode} on a terminal", seen.decode(errors="replace").splitlines()[-3:])
+    text = seen.decode(errors="replace")
+    if not re.search(r"\rvid2rig: tracking: frame \d+ of 20", text):
+        ctx.fail("no 'tracking: frame N of 20' progress on a terminal", [repr(text[:200])])
+    summary = text.find("vid2rig: 20 frames;")
+    if summary < 0 or not text[:summary].endswith("\r\x1b[K"):
+        ctx.fail("the progress line is not cleared before the summary", [repr(text[max(0, summary - 80):summary + 40])])
+
+
 def cli_help(ctx):
     # validate reads no FBX, so its help need not name it.
     for args, formats in ((["--help"], FORMATS), (["convert", "--help"], FORMATS),
@@ -618,7 +667,7 @@ def cli_help(ctx):
 TESTS = {t.__name__: t for t in (khronos_validator_foreign_files, blender_bvh_roundtrip, blender_glb_import,
                                  fbx_roundtrip, assimp_cli_reads_ours, validate_shared_files,
                                  fbx_without_blender, interrupted_fbx_export, cli_refusals, truncated_video,
-                                 several_people, cli_help)}
+                                 several_people, progress_on_a_terminal, cli_help)}
 
 
 def main():
