@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 #include <string_view>
 #include <filesystem>
@@ -123,7 +124,8 @@ Expected<Take> ReadVideo(const ConvertOptions& options) {
   if (options.smoothing == "oneeuro") video.smoothing.method = SmoothingMethod::kOneEuro;
   if (options.smoothing == "butterworth") video.smoothing.method = SmoothingMethod::kButterworth;
   if (options.smooth_cutoff_hz) video.smoothing.cutoff_hz = *options.smooth_cutoff_hz;
-  ProgressLine progress(isatty(STDERR_FILENO) == 1);
+  const char* term = std::getenv("TERM");  // a dumb terminal cannot clear a line
+  ProgressLine progress(isatty(STDERR_FILENO) == 1 && term && std::string_view(term) != "dumb");
   video.progress = [&progress](std::string_view stage, int64_t done, int64_t total) { progress.Show(stage, done, total); };
   VideoConvertReport report;
   Expected<Take> take = ConvertVideo(video, &report);

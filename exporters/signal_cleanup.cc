@@ -63,7 +63,7 @@ extern "C" void RemoveAndDie(int signal_number) {
   }
   // Raised again with the default action, the signal (blocked inside its handler) ends the process as
   // soon as the handler returns, with the status a shell expects of Ctrl-C.
-  std::signal(signal_number, SIG_DFL);
+  for (int handled : kSignals) std::signal(handled, SIG_DFL);
   std::raise(signal_number);
 }
 
@@ -83,6 +83,9 @@ void RemoveTemporariesOnSignal() {
 }
 
 void RemovedOnSignal::Add(const std::filesystem::path& path) {
+  if (g_cleaning.load()) {  // the handler, on another thread, may have passed the table: make no file
+    for (;;) pause();
+  }
   const std::string name = path.string();
   if (name.size() >= PATH_MAX) return;
   for (int slot = 0; slot < kSlots; ++slot) {
@@ -111,6 +114,12 @@ SignalsHeld::SignalsHeld() {
   for (int signal_number : kSignals) sigaddset(&held, signal_number);
   pthread_sigmask(SIG_BLOCK, &held, &previous_mask_);
   ++g_held;  // after the block: a handler on this thread would wait for itself
+  // A handler already cleaning up on another thread (it saw no hold): start no commit or spawn under it;
+  // it ends the process. (Either it sees the count, or this sees the flag.)
+  if (g_cleaning.load()) {
+    --g_held;
+    for (;;) pause();
+  }
 }
 SignalsHeld::~SignalsHeld() {
   --g_held;

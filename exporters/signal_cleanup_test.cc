@@ -94,8 +94,10 @@ TEST_F(RemovedOnSignalDeathTest, AHandlerOnAnotherThreadWaitsForAHeldCommit) {
         RemoveTemporariesOnSignal();
         // Started before the hold, as a worker is (a thread takes its creator's signal mask).
         std::atomic<bool> go{false};
-        std::thread([&go] {
+        std::atomic<bool> raising{false};
+        std::thread([&] {
           while (!go) std::this_thread::yield();
+          raising = true;
           std::raise(SIGTERM);  // the handler runs on this thread
         }).detach();
         {
@@ -104,7 +106,9 @@ TEST_F(RemovedOnSignalDeathTest, AHandlerOnAnotherThreadWaitsForAHeldCommit) {
           testing::WriteText(output, "committed");
           pending.Add(output);
           go = true;
+          while (!raising) std::this_thread::yield();
           std::this_thread::sleep_for(std::chrono::milliseconds(200));
+          if (!fs::exists(output)) std::exit(3);  // the handler did not wait for the hold
         }  // `pending` released, then `held`
         for (;;) pause();  // the handler ends the process
       },

@@ -12,6 +12,7 @@ import json
 import os
 import pty
 import re
+import select
 import shutil
 import signal
 import subprocess
@@ -622,16 +623,21 @@ def progress_on_a_terminal(ctx):
     ctx.run([ctx.vid2rig, "synth", bvh, "-o", clip, "--truth", ctx.out("clip.truth.json"), "--frames", "20",
              "--size", "320x240", "--background-plate", plate])
     args = [ctx.vid2rig, "convert", clip, "-o", ctx.out("clip.bvh"), "--background", plate, "--facing", "front"]
-    piped = ctx.run(args, check=False)
+    piped = ctx.run(args, check=False, env=dict(os.environ, TERM="xterm"))
     if piped.returncode != 0:
         raise Failed(f"exit {piped.returncode}", piped.stderr.splitlines()[-3:])
     if "\r" in piped.stderr or "frame 1" in piped.stderr:
         ctx.fail("progress went to a pipe", piped.stderr.splitlines()[:3])
     leader, follower = pty.openpty()
-    process = subprocess.Popen(args, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=follower)
+    # A terminal that can clear a line (ctest may run with no TERM at all, which shows no progress).
+    process = subprocess.Popen(args, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=follower,
+                               env=dict(os.environ, TERM="xterm"))
     os.close(follower)
     seen = b""
-    while True:  # read as it comes: a full pty buffer would block the program
+    deadline = time.time() + 240
+    while time.time() < deadline:  # read as it comes: a full pty buffer would block the program
+        if not select.select([leader], [], [], 1.0)[0]:
+            continue
         try:
             chunk = os.read(leader, 4096)
         except OSError:  # EIO: the program closed its end
@@ -640,7 +646,13 @@ def progress_on_a_terminal(ctx):
             break
         seen += chunk
     os.close(leader)
-    if process.wait(timeout=300) != 0:
+    try:
+        process.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
+        raise Failed("vid2rig on a terminal did not finish within 240 s")
+    if process.returncode != 0:
         raise Failed(f"exit {process.returncode} on a terminal", seen.decode(errors="replace").splitlines()[-3:])
     text = seen.decode(errors="replace")
     if not re.search(r"\rvid2rig: tracking: frame \d+ of 20", text):
