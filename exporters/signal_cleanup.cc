@@ -25,6 +25,7 @@ std::atomic<int> g_state[kSlots];
 std::atomic<pid_t> g_child{0};  // the running child (Blender), stopped first so it writes nothing more
 std::atomic<int> g_held{0};     // live SignalsHeld, on any thread: a handler on another thread waits for them
 std::atomic<bool> g_cleaning{false};
+thread_local int t_held = 0;  // SignalsHeld alive on this thread: a handler elsewhere is waiting for it
 constexpr int kSignals[] = {SIGINT, SIGTERM, SIGHUP};
 static_assert(std::atomic<int>::is_always_lock_free && std::atomic<pid_t>::is_always_lock_free &&
                   std::atomic<bool>::is_always_lock_free,
@@ -83,7 +84,9 @@ void RemoveTemporariesOnSignal() {
 }
 
 void RemovedOnSignal::Add(const std::filesystem::path& path) {
-  if (g_cleaning.load()) {  // the handler, on another thread, may have passed the table: make no file
+  // A handler cleaning up on another thread may have passed the table: make no new file. Under a hold the
+  // handler is still waiting for it, so the commit goes on (pausing there would split it).
+  if (t_held == 0 && g_cleaning.load()) {
     for (;;) pause();
   }
   const std::string name = path.string();
@@ -120,9 +123,16 @@ SignalsHeld::SignalsHeld() {
     --g_held;
     for (;;) pause();
   }
+  ++t_held;
 }
 SignalsHeld::~SignalsHeld() {
+  --t_held;
   --g_held;
+  // A handler on another thread waited for this hold and now cleans up: it ends the process, which must
+  // not go on to exit on its own (with status 0) first.
+  if (g_cleaning.load()) {
+    for (;;) pause();
+  }
   pthread_sigmask(SIG_SETMASK, &previous_mask_, nullptr);
 }
 

@@ -116,6 +116,40 @@ TEST_F(RemovedOnSignalDeathTest, AHandlerOnAnotherThreadWaitsForAHeldCommit) {
   EXPECT_EQ(testing::ReadText(output), "committed");
 }
 
+// The commit registers a backup while the handler on another thread already waits for it: the commit
+// goes on (pausing there would leave the handler to time out after 2 s and split the set), and the process
+// then dies by the signal within a fraction of that, its committed output intact.
+TEST_F(RemovedOnSignalDeathTest, ACommitRegistersPathsWhileAHandlerWaitsForIt) {
+  testing::ScratchFolder folder;
+  const fs::path output = folder / "walk.bvh";
+  const auto start = std::chrono::steady_clock::now();
+  EXPECT_EXIT(
+      {
+        RemoveTemporariesOnSignal();
+        std::atomic<bool> go{false};
+        std::atomic<bool> raising{false};
+        std::thread([&] {
+          while (!go) std::this_thread::yield();
+          raising = true;
+          std::raise(SIGTERM);
+        }).detach();
+        {
+          std::optional<SignalsHeld> held(std::in_place);
+          RemovedOnSignal pending;
+          testing::WriteText(output, "committed");
+          pending.Add(output);
+          go = true;
+          while (!raising) std::this_thread::yield();
+          std::this_thread::sleep_for(std::chrono::milliseconds(50));  // the handler is waiting now
+          pending.Add(folder / ".walk.bvh.old");  // as the commit does for an existing output
+        }
+        for (;;) pause();
+      },
+      ::testing::KilledBySignal(SIGTERM), "");
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::milliseconds(1500));
+  EXPECT_EQ(testing::ReadText(output), "committed");
+}
+
 // Once its owner is done with them (the object gone), a path is the owner's again: a later signal leaves it.
 // And a signal the caller ignores (nohup) stays ignored: the process lives on.
 TEST_F(RemovedOnSignalDeathTest, APathIsNoLongerRemovedOnceReleased) {
