@@ -5,6 +5,7 @@
 #include <chrono>
 #include <csignal>
 #include <cstdlib>
+#include <functional>
 #include <optional>
 #include <string>
 #include <thread>
@@ -83,36 +84,42 @@ TEST_F(RemovedOnSignalDeathTest, TheRunningChildIsStoppedFirst) {
   EXPECT_EQ(errno, ESRCH);
 }
 
-// A commit holds the signals back on its thread, but a signal may land on another one (OpenCV's TBB
-// workers): that handler waits for the commit, which releases its paths (renamed into place) before it
-// lets signals through. Here the commit's "temporary" stays on disk, as a renamed output would.
+// In a death test's child: a commit (a hold, `output` written and registered) during which a worker thread
+// gets SIGTERM; `inside` then runs, still in the hold. The worker starts before the hold, as OpenCV's TBB
+// workers do (a thread takes its creator's signal mask), so the handler runs there and ends the process.
+[[noreturn]] void SignalAWorkerDuringACommit(const fs::path& output, const std::function<void(RemovedOnSignal&)>& inside) {
+  RemoveTemporariesOnSignal();
+  std::atomic<bool> go{false};
+  std::atomic<bool> raising{false};
+  std::thread([&] {
+    while (!go) std::this_thread::yield();
+    raising = true;
+    std::raise(SIGTERM);
+  }).detach();
+  {
+    std::optional<SignalsHeld> held(std::in_place);
+    RemovedOnSignal pending;
+    testing::WriteText(output, "committed");
+    pending.Add(output);
+    go = true;
+    while (!raising) std::this_thread::yield();
+    inside(pending);
+  }  // `pending` released, then `held`
+  for (;;) pause();
+}
+
+// A commit holds the signals back on its thread, but a signal may land on another one: that handler
+// waits for the commit, which releases its paths (renamed into place) before it lets signals through.
+// Here the commit's "temporary" stays on disk, as a renamed output would.
 TEST_F(RemovedOnSignalDeathTest, AHandlerOnAnotherThreadWaitsForAHeldCommit) {
   testing::ScratchFolder folder;
   const fs::path output = folder / "walk.bvh";
-  EXPECT_EXIT(
-      {
-        RemoveTemporariesOnSignal();
-        // Started before the hold, as a worker is (a thread takes its creator's signal mask).
-        std::atomic<bool> go{false};
-        std::atomic<bool> raising{false};
-        std::thread([&] {
-          while (!go) std::this_thread::yield();
-          raising = true;
-          std::raise(SIGTERM);  // the handler runs on this thread
-        }).detach();
-        {
-          std::optional<SignalsHeld> held(std::in_place);
-          RemovedOnSignal pending;
-          testing::WriteText(output, "committed");
-          pending.Add(output);
-          go = true;
-          while (!raising) std::this_thread::yield();
-          std::this_thread::sleep_for(std::chrono::milliseconds(200));
-          if (!fs::exists(output)) std::exit(3);  // the handler did not wait for the hold
-        }  // `pending` released, then `held`
-        for (;;) pause();  // the handler ends the process
-      },
-      ::testing::KilledBySignal(SIGTERM), "");
+  EXPECT_EXIT(SignalAWorkerDuringACommit(output,
+                                         [&](RemovedOnSignal&) {
+                                           std::this_thread::sleep_for(std::chrono::milliseconds(200));
+                                           if (!fs::exists(output)) std::exit(3);  // the handler did not wait
+                                         }),
+              ::testing::KilledBySignal(SIGTERM), "");
   EXPECT_EQ(testing::ReadText(output), "committed");
 }
 
@@ -123,29 +130,12 @@ TEST_F(RemovedOnSignalDeathTest, ACommitRegistersPathsWhileAHandlerWaitsForIt) {
   testing::ScratchFolder folder;
   const fs::path output = folder / "walk.bvh";
   const auto start = std::chrono::steady_clock::now();
-  EXPECT_EXIT(
-      {
-        RemoveTemporariesOnSignal();
-        std::atomic<bool> go{false};
-        std::atomic<bool> raising{false};
-        std::thread([&] {
-          while (!go) std::this_thread::yield();
-          raising = true;
-          std::raise(SIGTERM);
-        }).detach();
-        {
-          std::optional<SignalsHeld> held(std::in_place);
-          RemovedOnSignal pending;
-          testing::WriteText(output, "committed");
-          pending.Add(output);
-          go = true;
-          while (!raising) std::this_thread::yield();
-          std::this_thread::sleep_for(std::chrono::milliseconds(50));  // the handler is waiting now
-          pending.Add(folder / ".walk.bvh.old");  // as the commit does for an existing output
-        }
-        for (;;) pause();
-      },
-      ::testing::KilledBySignal(SIGTERM), "");
+  EXPECT_EXIT(SignalAWorkerDuringACommit(output,
+                                         [&](RemovedOnSignal& pending) {
+                                           std::this_thread::sleep_for(std::chrono::milliseconds(50));  // it waits now
+                                           pending.Add(folder / ".walk.bvh.old");  // as for an existing output
+                                         }),
+              ::testing::KilledBySignal(SIGTERM), "");
   EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::milliseconds(1500));
   EXPECT_EQ(testing::ReadText(output), "committed");
 }
