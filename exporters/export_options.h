@@ -7,7 +7,8 @@ namespace vid2rig {
 
 struct ExportOptions {
   // glTF/GLB/FBX: add a simple skinned body (a box per bone, rigid weights) so the figure shows in
-  // any viewer. Without it the file holds only the joints, skin-less.
+  // any viewer. Without it the file holds the joints and their skin (the armature an importer builds),
+  // and no mesh.
   bool body_mesh = true;
   // FBX: the Blender executable to run; empty means $VID2RIG_BLENDER, else "blender" on PATH.
   std::string blender_path;

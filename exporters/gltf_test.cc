@@ -227,8 +227,12 @@ TEST(Gltf, RoundTripWithoutBodyMeshAndOfOneFrame) {
   const std::string glb = Written(take, true, no_mesh);
   Keep("vid2rig_nomesh.glb", glb);
   const tinygltf::Model model = ParseModel(glb);
+  // No mesh, but the skin stays: importers build their armature from it (Blender makes empties without).
   EXPECT_TRUE(model.meshes.empty());
-  EXPECT_TRUE(model.skins.empty());
+  ASSERT_EQ(model.skins.size(), 1u);
+  EXPECT_EQ(model.skins[0].joints.size(), static_cast<size_t>(take.skeleton.JointCount()));
+  EXPECT_EQ(model.nodes.size(), static_cast<size_t>(take.skeleton.JointCount()));
+  EXPECT_EQ(model.scenes[0].nodes, std::vector<int>{0});
   Expected<Take> back = ReadBack(glb);
   ASSERT_TRUE(back) << back.error().message;
   ExpectSamePositions(take, *back, 1e-4);

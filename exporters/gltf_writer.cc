@@ -130,8 +130,32 @@ void AddJointNodes(const Skeleton& skeleton, const std::vector<glm::quat>& world
   }
 }
 
-void AddBody(const Skeleton& skeleton, const std::vector<glm::quat>& world_from_node, BufferBuilder* buffers,
+// The skin: every joint, with its inverse bind matrix. Written with or without the body mesh, since an
+// importer builds its armature from the skin (Blender turns skin-less joint nodes into empties, and its
+// FBX export of those then has no skeleton).
+void AddSkin(const Skeleton& skeleton, const std::vector<glm::quat>& world_from_node, BufferBuilder* buffers,
              tinygltf::Model* model) {
+  const int joints = skeleton.JointCount();
+  // inverseBindMatrices: the inverse of each joint node's bind world matrix T(p_j)·R_j, built as
+  // R_j⁻¹·T(-p_j) so the bottom row is exactly (0, 0, 0, 1).
+  const std::vector<glm::vec3> joint_in_world_m = RestJointPositions(skeleton);
+  std::vector<float> inverse_bind(static_cast<size_t>(joints) * 16);
+  for (int j = 0; j < joints; ++j) {
+    const glm::mat4 node_from_world =
+        glm::mat4_cast(glm::inverse(world_from_node[j])) * glm::translate(glm::mat4(1.0f), -joint_in_world_m[j]);
+    std::memcpy(&inverse_bind[static_cast<size_t>(j) * 16], &node_from_world[0][0], 16 * sizeof(float));
+  }
+  tinygltf::Skin skin;
+  skin.name = "Armature";
+  skin.skeleton = 0;
+  for (int j = 0; j < joints; ++j) skin.joints.push_back(j);
+  skin.inverseBindMatrices = buffers->Add(std::span<const float>(inverse_bind), TINYGLTF_COMPONENT_TYPE_FLOAT,
+                                          TINYGLTF_TYPE_MAT4, 0, false);
+  model->skins.push_back(std::move(skin));
+}
+
+// The body mesh, skinned by skin 0, and its node.
+void AddBody(const Skeleton& skeleton, BufferBuilder* buffers, tinygltf::Model* model) {
   const BodyMesh body = BuildBodyMesh(skeleton);
   if (body.Empty()) return;
   const int joints = skeleton.JointCount();
@@ -180,23 +204,6 @@ void AddBody(const Skeleton& skeleton, const std::vector<glm::quat>& world_from_
   mesh.name = "Body";
   mesh.primitives.push_back(std::move(primitive));
   model->meshes.push_back(std::move(mesh));
-
-  // inverseBindMatrices: the inverse of each joint node's bind world matrix T(p_j)·R_j, built as
-  // R_j⁻¹·T(-p_j) so the bottom row is exactly (0, 0, 0, 1).
-  const std::vector<glm::vec3> joint_in_world_m = RestJointPositions(skeleton);
-  std::vector<float> inverse_bind(static_cast<size_t>(joints) * 16);
-  for (int j = 0; j < joints; ++j) {
-    const glm::mat4 node_from_world =
-        glm::mat4_cast(glm::inverse(world_from_node[j])) * glm::translate(glm::mat4(1.0f), -joint_in_world_m[j]);
-    std::memcpy(&inverse_bind[static_cast<size_t>(j) * 16], &node_from_world[0][0], 16 * sizeof(float));
-  }
-  tinygltf::Skin skin;
-  skin.name = "Armature";
-  skin.skeleton = 0;
-  for (int j = 0; j < joints; ++j) skin.joints.push_back(j);
-  skin.inverseBindMatrices = buffers->Add(std::span<const float>(inverse_bind), TINYGLTF_COMPONENT_TYPE_FLOAT,
-                                          TINYGLTF_TYPE_MAT4, 0, false);
-  model->skins.push_back(std::move(skin));
 
   // The skinned mesh node sits at the scene root without a transform of its own (glTF rule).
   tinygltf::Node node;
@@ -286,7 +293,8 @@ Expected<tinygltf::Model> BuildModel(const Take& take, const ExportOptions& opti
   const std::vector<glm::quat> world_from_node = BindOrientations(take.skeleton);
   BufferBuilder buffers(&model);
   AddJointNodes(take.skeleton, world_from_node, &model);
-  if (options.body_mesh) AddBody(take.skeleton, world_from_node, &buffers, &model);
+  AddSkin(take.skeleton, world_from_node, &buffers, &model);
+  if (options.body_mesh) AddBody(take.skeleton, &buffers, &model);
   AddAnimation(take, world_from_node, &buffers, &model);
   buffers.Finish();
   if (model.buffers[0].data.empty()) model.buffers.clear();  // no mesh, no frames: a buffer must not be empty

@@ -1,9 +1,9 @@
 """Blender's FBX importer reads our FBX as one armature with N_JOINTS bones and an action keying every
 frame; with --joints, every bone head at a sampled frame (default the middle) also sits where the
-joints file puts that joint (so the FBX is in metres, Y up, not rotated).
+joints file puts that joint (so the FBX is in metres, Y up, not rotated); with --no-mesh, no mesh.
 
     blender --background --factory-startup --python check_fbx.py -- FILE.fbx N_FRAMES N_JOINTS
-        [--joints JOINTS.json [--frame N] [--tolerance METRES]]
+        [--joints JOINTS.json [--frame N] [--tolerance METRES]] [--no-mesh]
 """
 import math
 import os
@@ -14,16 +14,18 @@ import bpy
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import harness  # noqa: E402
 
-USAGE = "check_fbx.py FILE.fbx N_FRAMES N_JOINTS [--joints JOINTS.json [--frame N] [--tolerance METRES]]"
+USAGE = "check_fbx.py FILE.fbx N_FRAMES N_JOINTS [--joints JOINTS.json [--frame N] [--tolerance METRES]] [--no-mesh]"
 # The FBX importer puts time 0 at the scene's start frame (1 in a fresh scene); accept 0 for other versions.
 FIRST_FRAMES = (0, 1)
 
 
 def parse_args(args):
-    positional, joints_path, frame, tolerance_m = [], None, None, 1e-3
+    positional, joints_path, frame, tolerance_m, mesh = [], None, None, 1e-3, True
     it = iter(args)
     for arg in it:
-        if arg == "--joints":
+        if arg == "--no-mesh":
+            mesh = False
+        elif arg == "--joints":
             joints_path = next(it)
         elif arg == "--frame":
             frame = int(next(it))
@@ -33,7 +35,7 @@ def parse_args(args):
             positional.append(arg)
     if len(positional) != 3:
         raise harness.UsageError("need FILE.fbx, N_FRAMES and N_JOINTS")
-    return positional[0], int(positional[1]), int(positional[2]), joints_path, frame, tolerance_m
+    return positional[0], int(positional[1]), int(positional[2]), joints_path, frame, tolerance_m, mesh
 
 
 def set_clip_frame(first_key, frame, frames_per_clip_frame):
@@ -43,7 +45,7 @@ def set_clip_frame(first_key, frame, frames_per_clip_frame):
 
 
 def check(args):
-    path, n_frames, n_joints, joints_path, frame, tolerance_m = parse_args(args)
+    path, n_frames, n_joints, joints_path, frame, tolerance_m, mesh = parse_args(args)
     if not os.path.isfile(path):
         return [f"{path}: no such file"]
     harness.empty_scene()
@@ -55,6 +57,10 @@ def check(args):
         return [f"{len(armatures)} armatures, expected 1"]
     armature = armatures[0]
     failures = []
+    if not mesh:
+        meshes = [o.name for o in bpy.data.objects if o.type == "MESH"]
+        if meshes:
+            failures.append(f"meshes {', '.join(meshes)}, expected none")
     if len(armature.data.bones) != n_joints:
         failures.append(f"{len(armature.data.bones)} bones, expected {n_joints}")
     # The importer sets render.fps to round(file rate) and fps_base so that fps / fps_base is the file's

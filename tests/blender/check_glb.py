@@ -1,7 +1,9 @@
 """Blender's glTF importer reads our GLB/glTF as one armature with the expected bones, an action that
-keys every frame, and a mesh skinned to the armature.
+keys every frame, and a mesh skinned to the armature (with --no-mesh: no mesh at all, and still the
+armature, which the importer builds from the skin).
 
     blender --background --factory-startup --python check_glb.py -- FILE.glb N_FRAMES [N_JOINTS] [--fps F]
+        [--no-mesh]
 
 The scene's frame rate is set to the file's before the import (exporters/blender/glb_to_fbx.py does the
 same), as the importer keys frame = time * scene fps.
@@ -17,23 +19,25 @@ import glb_to_fbx  # noqa: E402
 import harness  # noqa: E402
 import shims  # noqa: E402
 
-USAGE = "check_glb.py FILE.glb N_FRAMES [N_JOINTS] [--fps F]"
+USAGE = "check_glb.py FILE.glb N_FRAMES [N_JOINTS] [--fps F] [--no-mesh]"
 # Blender's glTF importer puts time 0 at frame 0 (3.4) or at the scene start (newer versions).
 FIRST_FRAMES = (0, 1)
 
 
 def parse_args(args):
-    positional, fps = [], None
+    positional, fps, mesh = [], None, True
     it = iter(args)
     for arg in it:
         if arg == "--fps":
             fps = float(next(it))
+        elif arg == "--no-mesh":
+            mesh = False
         else:
             positional.append(arg)
     if len(positional) not in (2, 3):
         raise harness.UsageError("need FILE and N_FRAMES")
     n_joints = int(positional[2]) if len(positional) == 3 else None
-    return positional[0], int(positional[1]), n_joints, fps
+    return positional[0], int(positional[1]), n_joints, fps, mesh
 
 
 def is_skinned_to(mesh, armature):
@@ -43,7 +47,7 @@ def is_skinned_to(mesh, armature):
 
 
 def check(args):
-    path, n_frames, n_joints, fps = parse_args(args)
+    path, n_frames, n_joints, fps, mesh = parse_args(args)
     failures = []
     if fps is not None:
         file_fps = glb_to_fbx.clip_fps(glb_to_fbx.read_gltf_json(path))
@@ -58,6 +62,9 @@ def check(args):
     if n_joints is not None and len(armature.data.bones) != n_joints:
         failures.append(f"{len(armature.data.bones)} bones, expected {n_joints}")
     failures += harness.check_frame_span(harness.active_action(armature), n_frames, FIRST_FRAMES)
+    if not mesh:
+        meshes = [o.name for o in bpy.data.objects if o.type == "MESH"]
+        return failures + ([f"meshes {', '.join(meshes)}, expected none"] if meshes else [])
     skinned = [o for o in bpy.data.objects if o.type == "MESH" and is_skinned_to(o, armature)]
     if not skinned:
         failures.append("no mesh skinned to the armature")

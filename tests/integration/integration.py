@@ -195,6 +195,7 @@ def khronos_validator_foreign_files(ctx):
         inputs += sorted(glob.glob(os.path.join(data, "mocap", "*.bvh")))
         inputs += sorted(glob.glob(os.path.join(data, "rigs", "*.gl*")))
     jobs = [(path, ctx.out(os.path.splitext(os.path.basename(path))[0] + ".glb")) for path in inputs]
+    jobs.append((ctx.body_model_bvh(), ctx.out("body-model.nomesh.glb"), "--no-mesh"))  # the skin without a mesh
     if ctx.has_shared():
         # The JSON + embedded-buffer variant of the same writer, and a rig mapped onto the body model.
         jobs.append((ctx.mocap("05_01.bvh"), ctx.out("05_01.gltf")))
@@ -230,10 +231,10 @@ def blender_bvh_roundtrip(ctx):
     ctx.need_shared()
 
 
-def convert_with_joints(ctx, bvh, out):
+def convert_with_joints(ctx, bvh, out, options=()):
     """Converts bvh to out plus a joints file; (joint names, frame count) of what was written."""
     joints_path = os.path.splitext(out)[0] + ".joints.json"
-    ctx.convert(bvh, out, joints=joints_path)
+    ctx.convert(bvh, out, joints=joints_path, options=options)
     names, n_frames = joints_file_facts(joints_path)
     _, bvh_frames, _ = bvh_facts(bvh)
     if n_frames != bvh_frames:
@@ -248,6 +249,10 @@ def blender_glb_import(ctx):
     names, n_frames = convert_with_joints(ctx, bvh, glb)
     _, _, fps = bvh_facts(bvh)
     ctx.blender_check("check_glb.py", glb, str(n_frames), str(len(names)), "--fps", f"{fps:.6f}")
+    # Without the mesh the skin stays, so Blender still builds an armature (skin-less joints import as empties).
+    bare = ctx.out("05_01.nomesh.glb")
+    convert_with_joints(ctx, bvh, bare, options=("--no-mesh",))
+    ctx.blender_check("check_glb.py", bare, str(n_frames), str(len(names)), "--no-mesh")
 
 
 def fbx_roundtrip(ctx):
@@ -259,6 +264,11 @@ def fbx_roundtrip(ctx):
     ctx.blender_check("check_fbx.py", fbx, str(n_frames), str(len(names)), "--joints", joints_path)
     ctx.blender_check("check_fbx.py", fbx, str(n_frames), str(len(names)), "--joints", joints_path,
                       "--frame", str(n_frames - 1))
+    # Without the mesh: still an armature (Blender's FBX export needs one), now with no mesh.
+    bare = ctx.out("05_01.nomesh.fbx")
+    convert_with_joints(ctx, ctx.mocap("05_01.bvh"), bare, options=("--no-mesh",))
+    ctx.blender_check("check_fbx.py", bare, str(n_frames), str(len(names)), "--no-mesh",
+                      "--joints", os.path.splitext(bare)[0] + ".joints.json")
     info = ctx.assimp_info(fbx)
     missing = missing_joints(names, info.nodes)
     if missing:
