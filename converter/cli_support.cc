@@ -21,7 +21,7 @@ std::string FormatsHelp() {
 
 void AddValidateCommand(CLI::App& app, int* exit_code) {
   auto files = std::make_shared<std::vector<std::string>>();
-  CLI::App* cmd = app.add_subcommand("validate", "Check .bvh, .gltf, .glb and joints .json files; one line per defect");
+  CLI::App* cmd = app.add_subcommand("validate", "Check .bvh, .gltf, .glb, .fbx and joints .json files; one line per defect");
   cmd->add_option("FILE", *files, "Files to check")->required();
   cmd->footer("Prints 'FILE: ok' or one 'FILE: defect' line per defect. Exit 0 when every file is clean, "
               "3 when any has a defect or cannot be read.");

@@ -163,12 +163,12 @@ Status ConvertOptions::Check() const {
       {"--facing", "video", "video"}, {"--background", "video", "video"}, {"--max-frames", "video", "video"},
       {"--max-size", "video", "video"}, {"--live", "video", "video"}, {"--smooth", "video", "video"},
       {"--smooth-cutoff", "video", "video"},
-      {"--input-scale", "bvh glb gltf", "BVH and glTF"},  // metres per file unit
+      {"--input-scale", "bvh glb gltf fbx", "BVH, glTF and FBX"},  // metres per file unit
       {"--keep-up-axis", "bvh", "BVH"},                    // only BVH has no fixed up axis
-      {"--body-model", "bvh glb gltf", "BVH and glTF"},  // a joints file is the body model already
+      {"--body-model", "bvh glb gltf fbx", "BVH, glTF and FBX"},  // a joints file is the body model already
       // Scales a video; recorded in the joints file of a rig (which carries no height). A joints file has
       // its own.
-      {"--subject-height", "video bvh glb gltf", "video, BVH and glTF"},
+      {"--subject-height", "video bvh glb gltf fbx", "video, BVH, glTF and FBX"},
       {"--no-mesh", "glb gltf fbx", "glTF and FBX", true},  // BVH and joints files have no mesh
       {"--blender", "fbx", "FBX", true},
   };
@@ -254,7 +254,7 @@ Status RunConvert(const ConvertOptions& options) {
 
 void AddConvertCommand(CLI::App& app, int* exit_code) {
   auto convert = std::make_shared<ConvertOptions>();
-  CLI::App* cmd = app.add_subcommand("convert", "Convert a video or a mocap file (.bvh .glb .gltf .json) to rigs");
+  CLI::App* cmd = app.add_subcommand("convert", "Convert a video or a mocap file (.bvh .glb .gltf .fbx .json) to rigs");
   cmd->footer(FormatsHelp());
   cmd->add_option("INPUT", convert->input, "Input: a video, .bvh, .glb, .gltf or a joints .json")->required();
   // One file per -o: a vector option would otherwise take every later word, so `-o out.glb takes/*.bvh`
@@ -267,7 +267,8 @@ void AddConvertCommand(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   cmd->add_option("--fps", convert->fps, "Override the input's frame rate (frames per second)");
   cmd->add_option("--input-scale", convert->metres_per_unit,
-                  "BVH and glTF input: metres per file unit (default: BVH guessed from the figure's height, glTF 1)");
+                  "BVH, glTF and FBX input: metres per file unit (default: BVH guessed from the figure's height, glTF 1, "
+                  "FBX its own UnitScaleFactor)");
   cmd->add_flag("!--keep-up-axis", convert->fix_up_axis, "BVH input: do not turn Z-up rigs to Y up");
   cmd->add_flag("--body-model", convert->to_body_model,
                 "Mocap input: map it onto the 16-joint body model (CMU, Mixamo, Bandai, iClone rigs)");

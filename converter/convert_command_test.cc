@@ -157,6 +157,11 @@ TEST(Convert, OptionsTheInputDoesNotReadAreRefused) {
   }
   EXPECT_FALSE(refused("rig.glb", "--input-scale"));  // glTF has metres, but a file may not say so
   EXPECT_TRUE(refused("rig.glb", "--keep-up-axis"));   // only BVH has no fixed up axis
+  EXPECT_FALSE(refused("rig.fbx", "--input-scale"));   // overrides the file's UnitScaleFactor
+  EXPECT_FALSE(refused("rig.fbx", "--body-model"));    // a Mixamo download
+  EXPECT_FALSE(refused("rig.fbx", "--subject-height"));
+  EXPECT_TRUE(refused("rig.fbx", "--keep-up-axis"));   // FBX says its own axes
+  EXPECT_TRUE(refused("rig.fbx", "--facing"));         // an FBX is mocap, not video
   EXPECT_TRUE(refused("take.json", "--input-scale"));
   EXPECT_TRUE(refused("take.json", "--body-model"));  // already the body model
   // The height scales a video and is recorded in a rig's joints file; a joints file has its own.

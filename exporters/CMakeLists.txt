@@ -8,10 +8,13 @@ add_library(vid2rig_exporters
   bvh_validator.cc
   bvh_writer.cc
   fbx.cc
+  fbx_reader.cc
+  fbx_validator.cc
   gltf_reader.cc
   gltf_validator.cc
   gltf_writer.cc
   joints_json.cc
+  node_tree.cc
   process.cc
   registry.cc
   units.cc

@@ -36,6 +36,8 @@ std::span<const ImporterEntry> Importers() {
       {"bvh", ".bvh", "Biovision Hierarchy (units and up axis guessed, see docs/formats.md)", true, &ReadBvh},
       {"glb", ".glb", "glTF 2.0 binary: first skin and first animation", false, &ReadGltf},
       {"gltf", ".gltf", "glTF 2.0 JSON: first skin and first animation", false, &ReadGltf},
+      {"fbx", ".fbx", "FBX, read with Assimp: the skin's bones and the first animation, in the file's units and axes", false,
+       &ReadFbx},
       {"joints", ".json", "vid2rig joints file of the 16-joint body model", false, &ReadJointsJson},
   };
   return kTable;

@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "exporters/bvh.h"
+#include "exporters/fbx.h"
 #include "exporters/gltf.h"
 #include "exporters/joints_json.h"
 #include "exporters/registry.h"
@@ -21,12 +22,12 @@ Expected<std::vector<std::string>> ValidateFile(const std::filesystem::path& pat
   if (!in) return MakeError(ErrorKind::kInput, fmt::format("{}: cannot be opened for reading", path.string()));
   if (extension == ".bvh") return ValidateBvh(in);
   if (extension == ".json") return ValidateJointsJson(in);
-  if (extension == ".gltf" || extension == ".glb") {
+  if (extension == ".gltf" || extension == ".glb" || extension == ".fbx") {
     const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    return ValidateGltf(bytes);
+    return extension == ".fbx" ? ValidateFbx(bytes) : ValidateGltf(bytes);
   }
   return MakeError(ErrorKind::kUsage,
-                   fmt::format("{}: cannot validate '{}' files (.bvh, .gltf, .glb, .json)", path.string(), extension));
+                   fmt::format("{}: cannot validate '{}' files (.bvh, .gltf, .glb, .fbx, .json)", path.string(), extension));
 }
 
 }  // namespace vid2rig

@@ -9,7 +9,7 @@
 
 namespace vid2rig {
 
-// One line per defect (empty = clean) for a .bvh, .gltf, .glb or joints .json file; an error when the
+// One line per defect (empty = clean) for a .bvh, .gltf, .glb, .fbx or joints .json file; an error when the
 // file cannot be read or its extension is not one we check.
 Expected<std::vector<std::string>> ValidateFile(const std::filesystem::path& path);
 

@@ -9,6 +9,7 @@ Exit 0 pass, 1 fail (one line per failure), 77 skipped (ctest SKIP_RETURN_CODE) 
 import argparse
 import glob
 import json
+import math
 import os
 import pty
 import re
@@ -231,6 +232,14 @@ def blender_bvh_roundtrip(ctx):
     ctx.need_shared()
 
 
+def worst_world_distance(joints_a, joints_b):
+    """The largest distance (m) between the two joints files' world positions, None if they differ in shape."""
+    a, b = (json.load(open(path)) for path in (joints_a, joints_b))
+    if a["joints"] != b["joints"] or len(a["frames"]) != len(b["frames"]):
+        return None
+    return max(math.dist(p, q) for fa, fb in zip(a["frames"], b["frames"]) for p, q in zip(fa["world"], fb["world"]))
+
+
 def convert_with_joints(ctx, bvh, out, options=()):
     """Converts bvh to out plus a joints file; (joint names, frame count) of what was written."""
     joints_path = os.path.splitext(out)[0] + ".joints.json"
@@ -269,6 +278,17 @@ def fbx_roundtrip(ctx):
     convert_with_joints(ctx, ctx.mocap("05_01.bvh"), bare, options=("--no-mesh",))
     ctx.blender_check("check_fbx.py", bare, str(n_frames), str(len(names)), "--no-mesh",
                       "--joints", os.path.splitext(bare)[0] + ".joints.json")
+    # Read back by vid2rig itself (Assimp inside): validate passes both, and converting each FBX gives the
+    # world positions its joints file has.
+    result = ctx.run([ctx.vid2rig, "validate", fbx, bare], check=False)
+    if result.returncode != 0 or result.stdout.count(": ok") != 2:
+        ctx.fail("vid2rig validate does not pass our FBX files", (result.stdout + result.stderr).splitlines()[-5:])
+    for path in (fbx, bare):
+        back = os.path.splitext(path)[0] + ".back.json"
+        ctx.convert(path, ctx.out(os.path.basename(path) + ".back.bvh"), joints=back)
+        worst = worst_world_distance(os.path.splitext(path)[0] + ".joints.json", back)
+        if worst is None or worst > 1e-3:
+            ctx.fail(f"{os.path.basename(path)} read back by vid2rig: joints {worst} m from the joints file written with it")
     info = ctx.assimp_info(fbx)
     missing = missing_joints(names, info.nodes)
     if missing:
@@ -673,9 +693,7 @@ def progress_on_a_terminal(ctx):
 
 
 def cli_help(ctx):
-    # validate reads no FBX, so its help need not name it.
-    for args, formats in ((["--help"], FORMATS), (["convert", "--help"], FORMATS),
-                          (["validate", "--help"], [f for f in FORMATS if f != "fbx"])):
+    for args, formats in ((["--help"], FORMATS), (["convert", "--help"], FORMATS), (["validate", "--help"], FORMATS)):
         label = "vid2rig " + " ".join(args)
         result = ctx.run([ctx.vid2rig, *args], check=False)
         if result.returncode != 0:

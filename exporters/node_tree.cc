@@ -1,0 +1,293 @@
+#include <algorithm>
+#include <cmath>
+#include <unordered_set>
+
+#include <fmt/format.h>
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/quaternion.hpp>
+#include <glm/gtx/matrix_decompose.hpp>
+
+#include "exporters/node_tree_internal.h"
+
+namespace vid2rig::node_tree {
+namespace {
+
+constexpr double kKeySnap = 1e-3;  // share of a key interval
+
+// Whole frames per second, except the NTSC rates (29.97 = 30000/1001...), which video takes carry and
+// which rounding would turn into a drift of a frame every ~33 s.
+double RoundFps(double keys_per_second) {
+  for (double ntsc : {24000.0 / 1001, 30000.0 / 1001, 60000.0 / 1001, 120000.0 / 1001}) {
+    if (std::abs(keys_per_second - ntsc) < 2e-4 * ntsc) return ntsc;
+  }
+  return std::clamp(std::round(keys_per_second), 1.0, 240.0);
+}
+
+// The rotation part of a world matrix (scale and shear removed by Gram-Schmidt).
+glm::dquat RotationOf(const glm::dmat4& m) {
+  glm::dvec3 x(m[0]), y(m[1]), z(m[2]);
+  if (glm::dot(glm::cross(x, y), z) < 0) z = -z;  // mirrored: keep a proper rotation
+  if (glm::length(x) < 1e-12 || glm::length(y) < 1e-12) return glm::dquat(1, 0, 0, 0);
+  x = glm::normalize(x);
+  y = y - glm::dot(y, x) * x;
+  if (glm::length(y) < 1e-12) return glm::dquat(1, 0, 0, 0);
+  y = glm::normalize(y);
+  z = glm::cross(x, y);
+  return glm::normalize(glm::quat_cast(glm::dmat3(x, y, z)));
+}
+
+// World matrices of every node for one set of local poses.
+void WorldMatrices(std::span<const int> parents_first, const NodeTree& tree, std::span<const LocalPose> local,
+                   std::vector<glm::dmat4>* world) {
+  world->resize(local.size());
+  for (int n : parents_first) {
+    const glm::dmat4 m = local[n].Matrix();
+    (*world)[n] = tree.parent[n] < 0 ? m : (*world)[tree.parent[n]] * m;
+  }
+}
+
+}  // namespace
+
+glm::dmat4 LocalPose::Matrix() const {
+  if (matrix) return *matrix;
+  return glm::translate(glm::dmat4(1.0), translation) * glm::mat4_cast(rotation) * glm::scale(glm::dmat4(1.0), scale);
+}
+
+LocalPose LocalPose::FromMatrix(const glm::dmat4& m) {
+  LocalPose pose;
+  pose.matrix = m;
+  glm::dvec3 skew;
+  glm::dvec4 perspective;
+  if (!glm::decompose(m, pose.scale, pose.rotation, pose.translation, skew, perspective)) {
+    pose.scale = glm::dvec3(1.0);
+    pose.rotation = glm::dquat(1, 0, 0, 0);
+    pose.translation = glm::dvec3(m[3]);
+  }
+  pose.rotation = glm::normalize(pose.rotation);
+  return pose;
+}
+
+glm::dvec4 Track::Value(size_t key) const {
+  const float* v = &values[key * Components()];
+  return path == Path::kRotation ? glm::dvec4(v[0], v[1], v[2], v[3]) : glm::dvec4(v[0], v[1], v[2], 0);
+}
+
+glm::dvec4 Track::Sample(double t) const {
+  const size_t keys = times.size();
+  if (keys == 1 || t <= times.front()) return Value(0);
+  if (t >= times.back()) return Value(keys - 1);
+  const size_t next = static_cast<size_t>(std::upper_bound(times.begin(), times.end(), t) - times.begin());
+  const size_t previous = next - 1;
+  if (interpolation == Interpolation::kStep || next >= keys) return Value(previous);
+  const double span = static_cast<double>(times[next]) - times[previous];
+  double a = span > 0 ? std::clamp((t - times[previous]) / span, 0.0, 1.0) : 0.0;
+  // Float key times drift from f / fps by ~1e-7 s: a sample that close to a key takes the key itself.
+  if (a < kKeySnap) a = 0;
+  if (a > 1 - kKeySnap) a = 1;
+  const glm::dvec4 v0 = Value(previous), v1 = Value(next);
+  if (path != Path::kRotation) return glm::mix(v0, v1, a);
+  const glm::dquat q = glm::slerp(glm::dquat(v0.w, v0.x, v0.y, v0.z), glm::dquat(v1.w, v1.x, v1.y, v1.z), a);
+  return {q.x, q.y, q.z, q.w};
+}
+
+Expected<std::vector<int>> ParentsFirst(const NodeTree& tree) {
+  const int nodes = tree.Size();
+  std::vector<int> depth(nodes, -1);
+  for (int n = 0; n < nodes; ++n) {
+    int steps = 0;
+    for (int a = tree.parent[n]; a >= 0; a = tree.parent[a]) {
+      if (++steps > nodes) return MakeError(ErrorKind::kInput, "the node hierarchy has a cycle");
+    }
+    depth[n] = steps;
+  }
+  std::vector<int> order(nodes);
+  for (int n = 0; n < nodes; ++n) order[n] = n;
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return depth[a] < depth[b]; });
+  return order;
+}
+
+std::vector<int> OrderJoints(const NodeTree& tree, std::span<const int> seed) {
+  auto path_to_top = [&](int n) {
+    std::vector<int> path;
+    for (int a = n; a >= 0; a = tree.parent[a]) path.push_back(a);
+    std::reverse(path.begin(), path.end());  // top first
+    return path;
+  };
+  // Common root per tree: the longest shared prefix of the joints' paths from the tree's top.
+  std::vector<std::vector<int>> tree_prefix;  // one per tree, in first-seen order
+  std::vector<bool> selected(tree.Size(), false);
+  for (int joint : seed) {
+    const std::vector<int> path = path_to_top(joint);
+    auto top = std::find_if(tree_prefix.begin(), tree_prefix.end(), [&](const auto& p) { return p[0] == path[0]; });
+    if (top == tree_prefix.end()) {
+      tree_prefix.push_back(path);
+    } else {
+      size_t shared = 0;
+      while (shared < top->size() && shared < path.size() && (*top)[shared] == path[shared]) ++shared;
+      top->resize(shared);
+    }
+  }
+  for (int joint : seed) {
+    const std::vector<int> path = path_to_top(joint);
+    const auto& prefix = *std::find_if(tree_prefix.begin(), tree_prefix.end(), [&](const auto& p) { return p[0] == path[0]; });
+    for (size_t i = prefix.size() - 1; i < path.size(); ++i) selected[path[i]] = true;
+  }
+  std::vector<int> order;
+  if (tree_prefix.size() > 1) order.push_back(-1);
+  for (const auto& prefix : tree_prefix) {
+    std::vector<int> stack = {prefix.back()};
+    while (!stack.empty()) {
+      const int n = stack.back();
+      stack.pop_back();
+      order.push_back(n);
+      const std::vector<int>& children = tree.children[n];
+      for (auto c = children.rbegin(); c != children.rend(); ++c) {
+        if (selected[*c]) stack.push_back(*c);
+      }
+    }
+  }
+  return order;
+}
+
+std::vector<std::string> JointNames(const NodeTree& tree, std::span<const int> order) {
+  std::vector<std::string> names;
+  std::unordered_set<std::string> used;
+  for (int n : order) {
+    const std::string own = n < 0 ? "Root" : tree.names[n];
+    std::string name = own.empty() ? fmt::format("node{}", n) : own;
+    for (int k = 1; !used.insert(name).second; ++k) name = fmt::format("{}_{}", n < 0 ? "Root" : own, k);
+    names.push_back(name);
+  }
+  return names;
+}
+
+Expected<Timing> ChooseTiming(std::span<const Track> tracks) {
+  Timing timing;
+  std::vector<double> intervals;
+  double start = INFINITY, end = -INFINITY;
+  for (const Track& track : tracks) {
+    if (track.times.empty()) continue;
+    start = std::min<double>(start, track.times.front());
+    end = std::max<double>(end, track.times.back());
+    for (size_t k = 1; k < track.times.size(); ++k) {
+      const double dt = static_cast<double>(track.times[k]) - track.times[k - 1];
+      if (dt > 1e-6) intervals.push_back(dt);
+    }
+  }
+  if (!std::isfinite(start)) return timing;
+  timing.start_s = start;
+  if (intervals.empty()) return timing;
+  const auto middle = intervals.begin() + intervals.size() / 2;
+  std::nth_element(intervals.begin(), middle, intervals.end());
+  timing.fps = RoundFps(1.0 / *middle);
+  const double frames = std::floor((end - start) * timing.fps + 0.5) + 1;
+  if (!(frames <= kMaxFrames)) {
+    return MakeError(ErrorKind::kInput, fmt::format("animation too long ({} s at {} fps)", end - start, timing.fps));
+  }
+  timing.frame_count = static_cast<int>(frames);
+  return timing;
+}
+
+Expected<Take> BuildTake(const NodeTree& tree, std::span<const int> order, std::span<const LocalPose> rest_local,
+                         std::span<const Track> tracks, const Timing& timing, double metres_per_unit,
+                         std::string_view format) {
+  Expected<std::vector<int>> parents_first = ParentsFirst(tree);
+  if (!parents_first) return std::unexpected(parents_first.error());
+  const int joints = static_cast<int>(order.size());
+  if (joints > 32767) return MakeError(ErrorKind::kInput, fmt::format("{} skeleton has more than 32767 joints", format));
+  const int frames = timing.frame_count;
+  if (static_cast<size_t>(frames) * tree.Size() > kMaxSamples) {
+    return MakeError(ErrorKind::kInput, fmt::format("animation too large ({} frames x {} nodes)", frames, tree.Size()));
+  }
+  Take take;
+  Skeleton& skeleton = take.skeleton;
+  skeleton.names = JointNames(tree, order);
+  std::vector<int> joint_of_node(tree.Size(), -1);
+  for (int j = 0; j < joints; ++j) {
+    if (order[j] >= 0) joint_of_node[order[j]] = j;
+  }
+  for (int j = 0; j < joints; ++j) {
+    const int n = order[j];
+    int parent = -1;
+    if (j > 0) parent = n >= 0 && tree.parent[n] >= 0 ? joint_of_node[tree.parent[n]] : -1;
+    if (j > 0 && parent < 0) parent = 0;  // a tree's top under the synthetic root
+    skeleton.parents.push_back(static_cast<int16_t>(parent));
+  }
+
+  // World pose of every joint (position and orientation) at rest and per frame; the synthetic root stays
+  // at the origin.
+  std::vector<LocalPose> local(rest_local.begin(), rest_local.end());
+  std::vector<glm::dmat4> world;
+  std::vector<glm::dvec3> position_m;
+  std::vector<glm::dquat> orientation;
+  // frame -1 is the rest pose.
+  auto joint_poses = [&](int frame) {
+    local.assign(rest_local.begin(), rest_local.end());
+    const double t = timing.start_s + frame / timing.fps;
+    for (const Track& track : frame < 0 ? std::span<const Track>() : tracks) {
+      LocalPose& pose = local[track.node];
+      pose.matrix.reset();  // an animated node is TRS (decomposed when the file gave a matrix)
+      const glm::dvec4 v = track.Sample(t);
+      switch (track.path) {
+        case Path::kTranslation: pose.translation = glm::dvec3(v); break;
+        case Path::kRotation: pose.rotation = glm::normalize(glm::dquat(v.w, v.x, v.y, v.z)); break;
+        case Path::kScale: pose.scale = glm::dvec3(v); break;
+      }
+    }
+    WorldMatrices(*parents_first, tree, local, &world);
+    position_m.assign(joints, glm::dvec3(0.0));
+    orientation.assign(joints, glm::dquat(1, 0, 0, 0));
+    for (int j = 0; j < joints; ++j) {
+      if (order[j] < 0) continue;
+      position_m[j] = metres_per_unit * glm::dvec3(world[order[j]][3]);
+      orientation[j] = RotationOf(world[order[j]]);
+    }
+  };
+  joint_poses(-1);
+  const std::vector<glm::dvec3> rest_position_m = position_m;
+  const std::vector<glm::dquat> rest_orientation = orientation;
+  for (int j = 0; j < joints; ++j) {
+    const int p = skeleton.parents[j];
+    skeleton.rest_offsets_m.push_back(glm::vec3(p < 0 ? rest_position_m[j] : rest_position_m[j] - rest_position_m[p]));
+    skeleton.end_sites_m.push_back(std::nullopt);
+  }
+
+  Animation& animation = take.animation;
+  animation.fps = timing.fps;
+  animation.frame_count = frames;
+  animation.root_translations_m.resize(frames);
+  animation.local_rotations.resize(static_cast<size_t>(frames) * joints);
+  // Joint origins in the parent's (animated, world-aligned-at-rest) frame; kept only where they move.
+  std::vector<glm::vec3> local_translations_m(static_cast<size_t>(frames) * joints);
+  bool translations_move = false;
+  const double tolerance_m = 1e-5;
+  std::vector<glm::dquat> world_from_joint(joints);
+  for (int f = 0; f < frames; ++f) {
+    joint_poses(f);
+    const size_t base = static_cast<size_t>(f) * joints;
+    for (int j = 0; j < joints; ++j) {
+      world_from_joint[j] = glm::normalize(orientation[j] * glm::inverse(rest_orientation[j]));
+      const int p = skeleton.parents[j];
+      glm::dquat q = p < 0 ? world_from_joint[j] : glm::normalize(glm::inverse(world_from_joint[p]) * world_from_joint[j]);
+      if (f > 0 && glm::dot(glm::dquat(animation.local_rotations[base - joints + j]), q) < 0) q = -q;
+      animation.local_rotations[base + j] = glm::normalize(glm::quat(q));
+      if (p < 0) {
+        animation.root_translations_m[f] = glm::vec3(position_m[j]);
+        local_translations_m[base + j] = skeleton.rest_offsets_m[j];
+        continue;
+      }
+      const glm::dvec3 offset_m = glm::inverse(world_from_joint[p]) * (position_m[j] - position_m[p]);
+      local_translations_m[base + j] = glm::vec3(offset_m);
+      if (glm::length(offset_m - glm::dvec3(skeleton.rest_offsets_m[j])) > tolerance_m) translations_move = true;
+    }
+  }
+  if (translations_move) animation.local_translations_m = std::move(local_translations_m);
+
+  // A take a reader accepts must be one every writer can write.
+  if (auto valid = take.Validate(); !valid) {
+    return MakeError(ErrorKind::kInput, fmt::format("{} gives an invalid take: {}", format, valid.error().message));
+  }
+  return take;
+}
+
+}  // namespace vid2rig::node_tree
