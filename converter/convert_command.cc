@@ -256,7 +256,7 @@ void AddConvertCommand(CLI::App& app, int* exit_code) {
   auto convert = std::make_shared<ConvertOptions>();
   CLI::App* cmd = app.add_subcommand("convert", "Convert a video or a mocap file (.bvh .glb .gltf .fbx .json) to rigs");
   cmd->footer(FormatsHelp());
-  cmd->add_option("INPUT", convert->input, "Input: a video, .bvh, .glb, .gltf or a joints .json")->required();
+  cmd->add_option("INPUT", convert->input, "Input: a video, .bvh, .glb, .gltf, .fbx or a joints .json")->required();
   // One file per -o: a vector option would otherwise take every later word, so `-o out.glb takes/*.bvh`
   // would turn the inputs into outputs and overwrite them.
   cmd->add_option("-o,--output", convert->outputs, "Output file; repeat -o for several. Format from the extension")

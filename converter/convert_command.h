@@ -16,7 +16,7 @@ struct ConvertOptions {
   std::string joints_path;           // --joints: also write the joints file here
   double subject_height_m = 1.75;    // metric scale for video; recorded in the joints file
   double fps = 0;                    // > 0 overrides the input's frame rate (0.01-1000 when given)
-  double metres_per_unit = 0;        // BVH, glTF input: metres per file unit; 0: BVH guesses, glTF 1 (> 0 when given)
+  double metres_per_unit = 0;        // mocap input: metres per file unit; 0: BVH guesses, glTF 1, FBX its own (> 0 when given)
   bool fix_up_axis = true;           // BVH input: turn Z-up rigs to Y up
   bool body_mesh = true;             // glTF/FBX: include the skinned body mesh
   bool to_body_model = false;        // mocap input: map onto the 16-joint body model by joint names

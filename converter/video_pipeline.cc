@@ -176,8 +176,9 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
   // usable frame is taken as it comes; when none comes within the search, the next frame with the person
   // in view (the best-scoring one has gone by).
   int first_frame = -1;
+  // A live stream's search runs in the loop below, until its first tracked frame: the same stage.
+  if (options.progress) options.progress("finding the first frame", 0, 0);
   if (!source->live()) {
-    if (options.progress) options.progress("finding the first frame", 0, 0);
     Expected<int> found = FindFirstFrame(options, *model, report);
     if (!found) return std::unexpected(found.error());
     first_frame = *found;

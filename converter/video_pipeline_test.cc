@@ -265,9 +265,16 @@ TEST_F(VideoPipeline, LiveStreamFindsItsFirstFrameInOnePass) {
     for (int f = 0; f < kHidden; ++f) cv::imwrite(fmt::format(fmt::runtime(
         std::filesystem::path(clip.frames_pattern).parent_path().string() + "/{:04d}.png"), f), plate);
   };
+  std::vector<std::string> stages;
+  progress_ = [&](std::string_view stage, int64_t, int64_t) {
+    if (stages.empty() || stages.back() != stage) stages.emplace_back(stage);
+  };
   Convert(synth, 40, hide_start, {}, /*live=*/true);
   const int frames = static_cast<int>(clip_.truth.joints_in_image_px.size());
   EXPECT_EQ(report_.first_frame, kHidden);
+  // The terminal line says what it waits for: not "background" while the person has not come in.
+  EXPECT_EQ(stages, (std::vector<std::string>{"background", "finding the first frame", "tracking", "tracking back",
+                                              "depth"}));
   EXPECT_EQ(report_.frames, frames);
   EXPECT_EQ(take_.animation.frame_count, frames);
   EXPECT_EQ(report_.segmentation_method, "plate");

@@ -19,7 +19,8 @@ struct ExportOptions {
 };
 
 struct ImportOptions {
-  // Metres per file unit; 0 guesses from the rest pose's height (see docs/formats.md, "Units").
+  // Metres per file unit; 0: the format's own (glTF metres, FBX its UnitScaleFactor) or, for BVH, a guess
+  // from the rest pose's height (see docs/formats.md, "Reading foreign files").
   double metres_per_unit = 0;
   // Turn Z-up rigs (iClone, 3ds Max) to the contract's Y up.
   bool fix_up_axis = true;

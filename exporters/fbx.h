@@ -23,11 +23,14 @@ Status WriteFbx(const Take& take, const ExportOptions& options, std::ostream& ou
 // "blender" found on PATH; empty when none is found.
 std::string FindBlender(const ExportOptions& options);
 
-// Reads the skin's bones (or, without a skin, the animated joints that are not FBX Null objects) and the
-// first animation of an FBX file (binary or ASCII, as Assimp reads them), resampled at a frame rate
-// guessed from its key times. Units and axes come from the file's own settings (UnitScaleFactor in
-// centimetres; options.metres_per_unit overrides it), turned to metres and Y up (unless
-// options.fix_up_axis is off). Our own FBX reads back to the take that was written.
+// Reads the skin's bones (or, without a skin, the skeleton of LimbNodes around the animated joints) and the
+// first animation of an FBX file (binary or ASCII, as Assimp reads them), resampled at the file's frame
+// rate (its TimeMode; from the key spacing when it has none), keys interpolated linearly. Units and axes
+// come from the file's own settings (UnitScaleFactor in centimetres, options.metres_per_unit overriding
+// it; Up/Front/CoordAxis with their signs, a left-handed set mirrored), turned to metres and Y up (unless
+// options.fix_up_axis is off). The rest pose is the skin's bind pose, else the nodes' static transforms.
+// Our own FBX reads back to the animation that was written. A name that several nodes share, where a
+// bone or channel uses it, is refused.
 Expected<Take> ReadFbx(std::istream& in, const ImportOptions& options);
 
 // Structural check of an FBX byte string, one line per defect (empty = clean): Assimp reads it, it has a

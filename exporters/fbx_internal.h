@@ -2,6 +2,7 @@
 // exporters/fbx_*.cc include it, so no Assimp type leaks into the public headers).
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <span>
 #include <string>
@@ -15,8 +16,15 @@
 
 namespace vid2rig::fbx_internal {
 
-// An FBX file as Assimp reads it (no post-processing; pivot helper nodes folded into their node). The
-// scene belongs to the importer.
+// Runs `work` on a thread with a 1 GiB stack (reserved, touched only as used) and waits for it. Assimp's
+// FBX parser and its node destructor recurse once per hierarchy level, so a hostile file 15 000 levels deep
+// overflowed the default 8 MiB stack (a crash, not an error). An exception `work` throws comes back as an
+// error.
+Status OnLargeStack(const std::function<Status()>& work);
+
+// An FBX file as Assimp reads it (no post-processing; pivot helper nodes folded into their node; curves
+// with one key kept, so a one-frame bake still animates its joints). The scene belongs to the importer;
+// load, use and free it inside OnLargeStack.
 struct LoadedScene {
   std::unique_ptr<Assimp::Importer> importer;
   const aiScene* scene = nullptr;
@@ -24,17 +32,25 @@ struct LoadedScene {
 Expected<LoadedScene> LoadScene(std::span<const uint8_t> bytes);
 
 // The nodes depth first from the root (index 0), with the index of each node's parent (-1 for the root).
+// Bones and animation channels name their node, but Assimp does not make node names unique (two
+// characters, two armatures): a name that several nodes share is refused rather than bound to one.
 struct FlatNodes {
+  static constexpr int kNone = -1, kAmbiguous = -2;
   std::vector<const aiNode*> nodes;
   std::vector<int> parent;
-  std::unordered_map<std::string, int> by_name;  // the first node of each name
-  int Find(const aiString& name) const;          // the first node of that name, or -1
+  std::unordered_map<std::string, int> by_name;  // kAmbiguous for a shared name
+  int Find(const aiString& name) const;          // the node of that name, kNone or kAmbiguous
+  // Find, with the error for a name of no node or of several ("what" says who names it).
+  Expected<int> Named(const aiString& name, std::string_view what) const;
 };
 FlatNodes Flatten(const aiScene& scene);
 
-// The nodes that are joints before their ancestors are added: the bones of every mesh, or without a skin
-// the animated nodes of the first animation that are not FBX Null objects (the armature object above the
-// bones is a Null, animated by Blender's export with the unit scale).
-std::vector<int> SeedJoints(const aiScene& scene, const FlatNodes& flat);
+// The nodes that are joints before their ancestors are added: the bones of every mesh; without a skin,
+// the skeleton around the first animation's channels: the nodes under their common ancestor, widened up
+// through its bone-like parents (not the scene root, a Null object or a mesh), that are neither Nulls nor
+// meshes. So bones that are not keyed stay joints, and the armature object above the bones (a Null, which
+// Blender animates with the unit scale) does not become one. Errors for a bone or channel name that
+// several nodes share.
+Expected<std::vector<int>> SeedJoints(const aiScene& scene, const FlatNodes& flat);
 
 }  // namespace vid2rig::fbx_internal

@@ -1,7 +1,11 @@
-// FBX reader through Assimp: the skin's bones (or the animated joints) and the first animation, resampled
-// per frame and converted to our convention by node_tree::BuildTake, as the glTF reader is. FBX says its
-// own unit (UnitScaleFactor, centimetres per unit) and axes (UpAxis, FrontAxis, CoordAxis and their
-// signs), so nothing is guessed.
+// FBX reader through Assimp: the skin's bones (or the skeleton around the animated joints) and the first
+// animation, resampled per frame and converted to our convention by node_tree::BuildTake, as the glTF
+// reader is. FBX says its own unit (UnitScaleFactor, centimetres per unit), axes (UpAxis, FrontAxis,
+// CoordAxis and their signs) and, mostly, frame rate (TimeMode), so only a file without a TimeMode has its
+// rate guessed from its key times.
+#include <pthread.h>
+
+#include <algorithm>
 #include <cmath>
 #include <exception>
 #include <iterator>
@@ -16,6 +20,30 @@
 namespace vid2rig {
 namespace fbx_internal {
 
+Status OnLargeStack(const std::function<Status()>& work) {
+  struct Job {
+    const std::function<Status()>* work;
+    Status result;
+  } job{&work, {}};
+  const auto run = [](void* arg) -> void* {
+    Job& j = *static_cast<Job*>(arg);
+    try {
+      j.result = (*j.work)();
+    } catch (const std::exception& e) {
+      j.result = MakeError(ErrorKind::kInput, fmt::format("the FBX reader failed: {}", e.what()));
+    }
+    return nullptr;
+  };
+  pthread_attr_t attributes;
+  pthread_t thread;
+  const bool made = pthread_attr_init(&attributes) == 0 && pthread_attr_setstacksize(&attributes, size_t{1} << 30) == 0 &&
+                    pthread_create(&thread, &attributes, run, &job) == 0;
+  pthread_attr_destroy(&attributes);
+  if (!made) return work();  // no thread to be had: the caller's own stack
+  pthread_join(thread, nullptr);
+  return job.result;
+}
+
 Expected<LoadedScene> LoadScene(std::span<const uint8_t> bytes) {
   if (bytes.empty()) return MakeError(ErrorKind::kInput, "FBX file is empty");
   LoadedScene loaded;
@@ -25,6 +53,8 @@ Expected<LoadedScene> LoadScene(std::span<const uint8_t> bytes) {
     loaded.importer->SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_TEXTURES, false);
     loaded.importer->SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_CAMERAS, false);
     loaded.importer->SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_LIGHTS, false);
+    // Assimp drops a curve of one key equal to the static value: a one-frame bake would lose its animation.
+    loaded.importer->SetPropertyBool(AI_CONFIG_IMPORT_FBX_OPTIMIZE_EMPTY_ANIMATION_CURVES, false);
     loaded.scene = loaded.importer->ReadFileFromMemory(bytes.data(), bytes.size(), 0, "fbx");
   } catch (const std::exception& e) {
     return MakeError(ErrorKind::kInput, fmt::format("not an FBX file Assimp reads ({})", e.what()));
@@ -37,7 +67,17 @@ Expected<LoadedScene> LoadScene(std::span<const uint8_t> bytes) {
 
 int FlatNodes::Find(const aiString& name) const {
   const auto found = by_name.find(name.C_Str());
-  return found == by_name.end() ? -1 : found->second;
+  return found == by_name.end() ? kNone : found->second;
+}
+
+Expected<int> FlatNodes::Named(const aiString& name, std::string_view what) const {
+  const int n = Find(name);
+  if (n == kAmbiguous) {
+    return MakeError(ErrorKind::kInput, fmt::format("{} names '{}', which several nodes are called: cannot tell which "
+                                                    "one it means", what, name.C_Str()));
+  }
+  if (n == kNone) return MakeError(ErrorKind::kInput, fmt::format("{} names '{}', which no node is called", what, name.C_Str()));
+  return n;
 }
 
 FlatNodes Flatten(const aiScene& scene) {
@@ -49,29 +89,64 @@ FlatNodes Flatten(const aiScene& scene) {
     const int index = static_cast<int>(flat.nodes.size());
     flat.nodes.push_back(node);
     flat.parent.push_back(parent);
-    flat.by_name.emplace(node->mName.C_Str(), index);
+    const auto [at, added] = flat.by_name.emplace(node->mName.C_Str(), index);
+    if (!added) at->second = FlatNodes::kAmbiguous;
     for (unsigned c = node->mNumChildren; c-- > 0;) stack.push_back({node->mChildren[c], index});
   }
   return flat;
 }
 
-std::vector<int> SeedJoints(const aiScene& scene, const FlatNodes& flat) {
+Expected<std::vector<int>> SeedJoints(const aiScene& scene, const FlatNodes& flat) {
   std::vector<int> seed;
   std::vector<bool> taken(flat.nodes.size(), false);
   const auto take = [&](int n) {
-    if (n >= 0 && !taken[n]) taken[n] = true, seed.push_back(n);
+    if (!taken[n]) taken[n] = true, seed.push_back(n);
   };
   for (unsigned m = 0; m < scene.mNumMeshes; ++m) {
     const aiMesh* mesh = scene.mMeshes[m];
-    for (unsigned b = 0; b < mesh->mNumBones; ++b) take(flat.Find(mesh->mBones[b]->mName));
+    for (unsigned b = 0; b < mesh->mNumBones; ++b) {
+      // A bone of no node is skipped here and reported by the validator.
+      if (flat.Find(mesh->mBones[b]->mName) == FlatNodes::kNone) continue;
+      Expected<int> n = flat.Named(mesh->mBones[b]->mName, fmt::format("mesh {} bone {}", mesh->mName.C_Str(), b));
+      if (!n) return std::unexpected(n.error());
+      take(*n);
+    }
   }
   if (!seed.empty() || scene.mNumAnimations == 0) return seed;
+  const auto is_null = [&](int n) {
+    bool null = false;
+    if (flat.nodes[n]->mMetaData) flat.nodes[n]->mMetaData->Get("IsNull", null);
+    return null;
+  };
+  const auto skeletal = [&](int n) { return n > 0 && !is_null(n) && flat.nodes[n]->mNumMeshes == 0; };
+  // The common ancestor of the animated skeletal nodes (their paths from the root share a prefix).
   const aiAnimation* animation = scene.mAnimations[0];
+  std::vector<int> prefix;
   for (unsigned c = 0; c < animation->mNumChannels; ++c) {
-    const int n = flat.Find(animation->mChannels[c]->mNodeName);
-    bool is_null = false;
-    if (n >= 0 && flat.nodes[n]->mMetaData) flat.nodes[n]->mMetaData->Get("IsNull", is_null);
-    if (!is_null) take(n);
+    const aiString& name = animation->mChannels[c]->mNodeName;
+    if (flat.Find(name) == FlatNodes::kNone) continue;  // the validator reports it
+    Expected<int> n = flat.Named(name, fmt::format("animation channel {}", c));
+    if (!n) return std::unexpected(n.error());
+    if (!skeletal(*n)) continue;
+    std::vector<int> path;
+    for (int a = *n; a >= 0; a = flat.parent[a]) path.push_back(a);
+    std::reverse(path.begin(), path.end());
+    if (prefix.empty()) {
+      prefix = path;
+    } else {
+      size_t shared = 0;
+      while (shared < prefix.size() && shared < path.size() && prefix[shared] == path[shared]) ++shared;
+      prefix.resize(shared);
+    }
+  }
+  if (prefix.empty()) return seed;
+  int top = prefix.back();
+  while (skeletal(flat.parent[top])) top = flat.parent[top];
+  // The subtree under `top`: flattened depth first, so it is the run of nodes after it deeper than it.
+  std::vector<int> node_depth(flat.nodes.size(), 0);
+  for (size_t n = 1; n < flat.nodes.size(); ++n) node_depth[n] = node_depth[flat.parent[n]] + 1;
+  for (size_t n = top; n < flat.nodes.size() && (n == static_cast<size_t>(top) || node_depth[n] > node_depth[top]); ++n) {
+    if (skeletal(static_cast<int>(n))) take(static_cast<int>(n));
   }
   return seed;
 }
@@ -107,13 +182,16 @@ T SceneSetting(const aiScene& scene, const char* key, T fallback) {
 }
 
 // The file's axes to ours (X the subject's left, Y up, Z toward the viewer): FBX names which file axis is
-// up, which is front (toward the viewer) and which is the third (coord) one, each with a sign.
-glm::dmat4 OursFromFile(const aiScene& scene) {
+// up, which is front (toward the viewer) and which is the third (coord) one, each with a sign. A
+// left-handed set (DirectX's: Y up, Z front, -X coord) gives a mirror, which is kept: without it the
+// subject's left would come out on its right. BuildTake turns a mirrored root into proper rotations.
+Expected<glm::dmat4> OursFromFile(const aiScene& scene) {
   const int up = SceneSetting<int>(scene, "UpAxis", 1), front = SceneSetting<int>(scene, "FrontAxis", 2);
   const int coord = SceneSetting<int>(scene, "CoordAxis", 0);
   if (up < 0 || up > 2 || front < 0 || front > 2 || coord < 0 || coord > 2 || up == front || up == coord ||
       front == coord) {
-    return glm::dmat4(1.0);  // inconsistent settings: take the file as it is
+    return MakeError(ErrorKind::kInput, fmt::format("the file's axes are inconsistent (UpAxis {}, FrontAxis {}, "
+                                                    "CoordAxis {}: three different axes 0-2 expected)", up, front, coord));
   }
   const auto sign = [&](const char* key) { return SceneSetting<int>(scene, key, 1) < 0 ? -1.0 : 1.0; };
   glm::dmat4 ours(0.0);
@@ -121,8 +199,14 @@ glm::dmat4 OursFromFile(const aiScene& scene) {
   ours[up][1] = sign("UpAxisSign");
   ours[front][2] = sign("FrontAxisSign");
   ours[3][3] = 1;
-  if (glm::determinant(ours) < 0) ours[coord][0] = -ours[coord][0];  // a left-handed file: mirror its coord axis
   return ours;
+}
+
+// Centimetres per file unit: FBX's UnitScaleFactor (1 when absent), which Assimp may store either way.
+double CentimetresPerUnit(const aiScene& scene) {
+  const double as_float = SceneSetting<float>(scene, "UnitScaleFactor", 0.0f);
+  const double value = as_float != 0 ? as_float : SceneSetting<double>(scene, "UnitScaleFactor", 1.0);
+  return value > 0 && std::isfinite(value) ? value : 1.0;
 }
 
 // The first animation's channels as tracks of `flat`'s nodes (shifted by `first_node`), times in seconds.
@@ -130,12 +214,15 @@ Expected<std::vector<Track>> ReadTracks(const aiScene& scene, const fbx_internal
   std::vector<Track> tracks;
   if (scene.mNumAnimations == 0) return tracks;
   const aiAnimation& animation = *scene.mAnimations[0];
-  // Assimp's convention: 0 ticks per second means the file did not say; 25 is what it then assumes.
+  // Assimp counts ticks in frames of the file's TimeMode, or in seconds (1 a second) without one; 0 means
+  // it did not say, and 25 is what it then assumes.
   const double seconds_per_tick = 1.0 / (animation.mTicksPerSecond > 0 ? animation.mTicksPerSecond : 25.0);
   for (unsigned c = 0; c < animation.mNumChannels; ++c) {
     const aiNodeAnim& channel = *animation.mChannels[c];
-    const int node = flat.Find(channel.mNodeName);
-    if (node < 0) continue;  // a channel of nothing moves nothing
+    if (flat.Find(channel.mNodeName) == fbx_internal::FlatNodes::kNone) continue;  // moves nothing
+    Expected<int> named = flat.Named(channel.mNodeName, fmt::format("animation channel {}", c));
+    if (!named) return std::unexpected(named.error());
+    const int node = *named;
     const std::string where = fmt::format("animation channel {} ({})", c, channel.mNodeName.C_Str());
     const auto add = [&](Path path, unsigned keys, auto key_at) -> Status {
       if (keys == 0) return {};
@@ -144,7 +231,7 @@ Expected<std::vector<Track>> ReadTracks(const aiScene& scene, const fbx_internal
       track.path = path;
       for (unsigned k = 0; k < keys; ++k) {
         const auto& key = key_at(k);
-        const double t = key.mTime * seconds_per_tick;
+        const double t = key.mTime * seconds_per_tick;  // float seconds: 1e-7 s apart at an hour
         if (!std::isfinite(t) || (k > 0 && t < track.times.back())) {
           return MakeError(ErrorKind::kInput, fmt::format("{}: key times not increasing at key {}", where, k));
         }
@@ -185,18 +272,65 @@ Expected<std::vector<Track>> ReadTracks(const aiScene& scene, const fbx_internal
   return tracks;
 }
 
-}  // namespace
+// A skinned file's rest pose is its bind pose, not the nodes' static transforms (which Blender writes in
+// the pose of the scene's frame): a bone's bind world is its mesh node's world times the inverse of its
+// offset matrix (mesh space to bone space). Bones keep the first mesh's binding; other nodes keep theirs.
+// `static_local` is indexed like the tree (file node n at n + 1); the bind pose comes back the same way, or
+// empty for a file without a skin.
+Expected<std::vector<LocalPose>> BindPose(const aiScene& scene, const fbx_internal::FlatNodes& flat,
+                                          const std::vector<LocalPose>& static_local) {
+  const size_t nodes = flat.nodes.size();
+  std::vector<glm::dmat4> world(nodes);
+  for (size_t n = 0; n < nodes; ++n) {
+    const glm::dmat4 local = static_local[n + 1].Matrix();
+    world[n] = n == 0 ? local : world[flat.parent[n]] * local;  // parents come first in the flattening
+  }
+  std::vector<int> mesh_node(scene.mNumMeshes, -1);
+  for (size_t n = 0; n < nodes; ++n) {
+    for (unsigned i = 0; i < flat.nodes[n]->mNumMeshes; ++i) {
+      const unsigned m = flat.nodes[n]->mMeshes[i];
+      if (m < scene.mNumMeshes && mesh_node[m] < 0) mesh_node[m] = static_cast<int>(n);
+    }
+  }
+  std::vector<bool> bound(nodes, false);
+  std::vector<glm::dmat4> bind_world = world;
+  for (unsigned m = 0; m < scene.mNumMeshes; ++m) {
+    if (mesh_node[m] < 0) continue;
+    for (unsigned b = 0; b < scene.mMeshes[m]->mNumBones; ++b) {
+      const aiBone& bone = *scene.mMeshes[m]->mBones[b];
+      const int n = flat.Find(bone.mName);
+      if (n < 0 || bound[n]) continue;
+      const glm::dmat4 offset = ToGlm(bone.mOffsetMatrix);
+      if (!Finite(offset) || std::abs(glm::determinant(offset)) < 1e-12) {
+        return MakeError(ErrorKind::kInput, fmt::format("bone {}: degenerate bind (offset) matrix", bone.mName.C_Str()));
+      }
+      bind_world[n] = world[mesh_node[m]] * glm::inverse(offset);
+      bound[n] = true;
+    }
+  }
+  if (std::none_of(bound.begin(), bound.end(), [](bool b) { return b; })) return std::vector<LocalPose>{};
+  std::vector<LocalPose> bind_local = static_local;
+  for (size_t n = 1; n < nodes; ++n) {
+    if (bound[n]) bind_local[n + 1] = LocalPose::FromMatrix(glm::inverse(bind_world[flat.parent[n]]) * bind_world[n]);
+  }
+  return bind_local;
+}
 
-Expected<Take> ReadFbx(std::istream& in, const ImportOptions& options) {
-  if (!options.Check()) return MakeError(ErrorKind::kUsage, "bad import options");
-  const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) return MakeError(ErrorKind::kInput, "could not read the FBX stream");
-  Expected<fbx_internal::LoadedScene> loaded = fbx_internal::LoadScene(bytes);
-  if (!loaded) return std::unexpected(loaded.error());
-  const aiScene& scene = *loaded->scene;
+// The frame rate the file declares (its TimeMode, which Assimp turns into ticks per second), or 0 when it
+// declares none (the default mode, where Assimp counts in seconds and the key spacing has to tell).
+double DeclaredFps(const aiScene& scene) {
+  if (scene.mNumAnimations == 0 || SceneSetting<int>(scene, "FrameRate", 0) == 0) return 0;
+  const double fps = scene.mAnimations[0]->mTicksPerSecond;
+  return fps >= 0.01 && fps <= 1000 ? fps : 0;
+}
+
+Expected<Take> ReadScene(const aiScene& scene, const ImportOptions& options) {
   const fbx_internal::FlatNodes flat = fbx_internal::Flatten(scene);
-  const std::vector<int> file_seed = fbx_internal::SeedJoints(scene, flat);
-  if (file_seed.empty()) return MakeError(ErrorKind::kInput, "FBX file has no skeleton (no bones, no animated joints)");
+  Expected<std::vector<int>> file_seed = fbx_internal::SeedJoints(scene, flat);
+  if (!file_seed) return std::unexpected(file_seed.error());
+  if (file_seed->empty()) return MakeError(ErrorKind::kInput, "FBX file has no skeleton (no bones, no animated joints)");
+  Expected<glm::dmat4> ours_from_file = OursFromFile(scene);
+  if (!ours_from_file) return std::unexpected(ours_from_file.error());
 
   // Node 0 turns the file's axes into ours; the file's nodes follow, shifted by one.
   node_tree::NodeTree tree;
@@ -204,7 +338,7 @@ Expected<Take> ReadFbx(std::istream& in, const ImportOptions& options) {
   tree.parent.push_back(-1);
   tree.children.push_back({1});
   tree.names.push_back("");
-  rest_local.push_back(LocalPose::FromMatrix(options.fix_up_axis ? OursFromFile(scene) : glm::dmat4(1.0)));
+  rest_local.push_back(LocalPose::FromMatrix(options.fix_up_axis ? *ours_from_file : glm::dmat4(1.0)));
   tree.children.resize(flat.nodes.size() + 1);
   for (size_t n = 0; n < flat.nodes.size(); ++n) {
     tree.parent.push_back(flat.parent[n] + 1);  // the file's root (-1) goes under node 0
@@ -216,20 +350,35 @@ Expected<Take> ReadFbx(std::istream& in, const ImportOptions& options) {
     }
     rest_local.push_back(LocalPose::FromMatrix(local));
   }
+  Expected<std::vector<LocalPose>> bind_local = BindPose(scene, flat, rest_local);
+  if (!bind_local) return std::unexpected(bind_local.error());
   std::vector<int> seed;
-  for (int n : file_seed) seed.push_back(n + 1);
+  for (int n : *file_seed) seed.push_back(n + 1);
   const std::vector<int> order = node_tree::OrderJoints(tree, seed);
 
   Expected<std::vector<Track>> tracks = ReadTracks(scene, flat, 1);
   if (!tracks) return std::unexpected(tracks.error());
-  Expected<node_tree::Timing> timing = node_tree::ChooseTiming(*tracks);
+  Expected<node_tree::Timing> timing = node_tree::ChooseTiming(*tracks, DeclaredFps(scene));
   if (!timing) return std::unexpected(timing.error());
-  const double centimetres_per_unit = SceneSetting<float>(scene, "UnitScaleFactor", 1.0f);
-  const double metres_per_unit = options.metres_per_unit > 0 ? options.metres_per_unit
-                                 : centimetres_per_unit > 0 && std::isfinite(centimetres_per_unit)
-                                     ? 0.01 * centimetres_per_unit
-                                     : 0.01;
-  return node_tree::BuildTake(tree, order, rest_local, *tracks, *timing, metres_per_unit, "FBX");
+  const double metres_per_unit =
+      options.metres_per_unit > 0 ? options.metres_per_unit : 0.01 * CentimetresPerUnit(scene);
+  return node_tree::BuildTake(tree, order, rest_local, *tracks, *timing, metres_per_unit, "FBX", *bind_local);
+}
+
+}  // namespace
+
+Expected<Take> ReadFbx(std::istream& in, const ImportOptions& options) {
+  if (!options.Check()) return MakeError(ErrorKind::kUsage, "bad import options");
+  const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) return MakeError(ErrorKind::kInput, "could not read the FBX stream");
+  Expected<Take> take = MakeError(ErrorKind::kInput, "FBX file not read");
+  const Status status = fbx_internal::OnLargeStack([&]() -> Status {
+    Expected<fbx_internal::LoadedScene> loaded = fbx_internal::LoadScene(bytes);
+    take = loaded ? ReadScene(*loaded->scene, options) : Expected<Take>(std::unexpected(loaded.error()));
+    return {};  // the scene is freed here too, on the large stack
+  });
+  if (!status) return std::unexpected(status.error());
+  return take;
 }
 
 }  // namespace vid2rig

@@ -1,8 +1,12 @@
 #include "exporters/fbx.h"
 
+#include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <optional>
 #include <sstream>
+
+#include <fmt/format.h>
 
 #include <gtest/gtest.h>
 
@@ -55,6 +59,121 @@ void SetSetting(std::string* fbx, const std::string& name, double value) {
     ASSERT_EQ((*fbx)[at], 'D') << name;
     std::memcpy(fbx->data() + at + 1, &value, 8);
   }
+}
+
+
+// A small ASCII FBX 7.4 leg with exact truth: Hips (0, 100, 0) cm, LeftUpLeg (10, -5, 0) below it,
+// LeftFoot (0, -90, 0), LeftToe_End (0, -5, 10), every node a LimbNode; one node turns about its Y axis
+// through `degrees` at `frames`. Optionally a mesh skinned to the four bones, one vertex per bone (the
+// toe's weighed `toe_weight`, 0 for none).
+struct AsciiLeg {
+  int up = 1, up_sign = 1, front = 2, front_sign = 1, coord = 0, coord_sign = 1;
+  double unit_cm = 1.0;
+  std::optional<int> time_mode;  // FBX TimeMode: 11 is 24 fps; none leaves Assimp counting seconds
+  double key_fps = 30;           // of the key times below
+  std::vector<double> frames = {0, 1, 2};
+  std::vector<double> degrees = {0, 45, 90};
+  std::string animated = "LeftUpLeg";
+  std::string foot_name = "LeftFoot";
+  bool skin = false;
+  double toe_weight = 1;
+  bool every_axis = false;  // key X and Z too (with 0): what a baked export writes
+  double static_upper_leg_degrees = 0;  // the upper leg's static turn about Y (the pose the file is saved in)
+
+  std::string Text() const {
+    constexpr long long kTicksPerSecond = 46186158000;  // FBX time unit
+    const std::string names[4] = {"Hips", "LeftUpLeg", foot_name, "LeftToe_End"};
+    const char* offsets[4] = {"0,100,0", "10,-5,0", "0,-90,0", "0,-5,10"};
+    std::string objects, links = "\tC: \"OO\",1000,0\n";
+    int animated_id = 0;
+    for (int i = 0; i < 4; ++i) {
+      const std::string turn = i == 1 && static_upper_leg_degrees != 0
+                                   ? fmt::format("\t\t\tP: \"Lcl Rotation\", \"Lcl Rotation\", \"\", \"A\",0,{},0\n",
+                                                 static_upper_leg_degrees)
+                                   : std::string();
+      objects += fmt::format("\tModel: {}, \"Model::{}\", \"LimbNode\" {{\n\t\tVersion: 232\n\t\tProperties70:  {{\n"
+                             "\t\t\tP: \"Lcl Translation\", \"Lcl Translation\", \"\", \"A\",{}\n{}\t\t}}\n\t}}\n",
+                             1000 + i, names[i], offsets[i], turn);
+      if (i > 0) links += fmt::format("\tC: \"OO\",{},{}\n", 1000 + i, 999 + i);
+      if (names[i] == animated) animated_id = 1000 + i;
+    }
+    std::string times, values;
+    for (size_t k = 0; k < frames.size(); ++k) {
+      times += fmt::format("{}{}", k ? "," : "", std::llround(frames[k] * kTicksPerSecond / key_fps));
+      values += fmt::format("{}{}", k ? "," : "", degrees[k]);
+    }
+    objects += fmt::format(
+        "\tAnimationStack: 2000, \"AnimStack::Take\", \"\" {{\n\t}}\n"
+        "\tAnimationLayer: 2001, \"AnimLayer::Base\", \"\" {{\n\t}}\n"
+        "\tAnimationCurveNode: 2002, \"AnimCurveNode::R\", \"\" {{\n\t\tProperties70:  {{\n"
+        "\t\t\tP: \"d|X\", \"Number\", \"\", \"A\",0\n\t\t\tP: \"d|Y\", \"Number\", \"\", \"A\",0\n"
+        "\t\t\tP: \"d|Z\", \"Number\", \"\", \"A\",0\n\t\t}}\n\t}}\n"
+        "\tAnimationCurve: 2003, \"AnimCurve::\", \"\" {{\n\t\tDefault: 0\n\t\tKeyVer: 4008\n"
+        "\t\tKeyTime: *{0} {{\n\t\t\ta: {1}\n\t\t}}\n\t\tKeyValueFloat: *{0} {{\n\t\t\ta: {2}\n\t\t}}\n"
+        "\t\tKeyAttrFlags: *1 {{\n\t\t\ta: 24836\n\t\t}}\n\t\tKeyAttrDataFloat: *4 {{\n\t\t\ta: 0,0,255790911,0\n\t\t}}\n"
+        "\t\tKeyAttrRefCount: *1 {{\n\t\t\ta: {0}\n\t\t}}\n\t}}\n",
+        frames.size(), times, values);
+    links += fmt::format("\tC: \"OO\",2001,2000\n\tC: \"OO\",2002,2001\n\tC: \"OP\",2002,{}, \"Lcl Rotation\"\n"
+                         "\tC: \"OP\",2003,2002, \"d|Y\"\n", animated_id);
+    if (every_axis) {
+      std::string zeros;
+      for (size_t k = 0; k < frames.size(); ++k) zeros += k ? ",0" : "0";
+      for (int axis : {0, 2}) {
+        objects += fmt::format("\tAnimationCurve: {}, \"AnimCurve::\", \"\" {{\n\t\tDefault: 0\n\t\tKeyVer: 4008\n"
+                               "\t\tKeyTime: *{} {{\n\t\t\ta: {}\n\t\t}}\n\t\tKeyValueFloat: *{} {{\n\t\t\ta: {}\n\t\t}}\n"
+                               "\t\tKeyAttrFlags: *1 {{\n\t\t\ta: 24836\n\t\t}}\n\t\tKeyAttrDataFloat: *4 {{\n"
+                               "\t\t\ta: 0,0,255790911,0\n\t\t}}\n\t\tKeyAttrRefCount: *1 {{\n\t\t\ta: {}\n\t\t}}\n\t}}\n",
+                               2004 + axis, frames.size(), times, frames.size(), zeros, frames.size());
+        links += fmt::format("\tC: \"OP\",{},2002, \"d|{}\"\n", 2004 + axis, axis == 0 ? 'X' : 'Z');
+      }
+    }
+    if (skin) {
+      // The bind pose: every bone at its place in the leg as drawn above, not turned. As Blender and Maya
+      // write it, TransformLink is the bone's bind world and Transform the mesh in the bone's frame (its
+      // inverse here, the mesh at the origin), which is what Assimp takes as the offset matrix.
+      const char* bind_at[4] = {"0,100,0", "10,95,0", "10,5,0", "10,0,10"};
+      const char* mesh_in_bone[4] = {"0,-100,0", "-10,-95,0", "-10,-5,0", "-10,0,-10"};
+      objects += "\tGeometry: 4000, \"Geometry::Body\", \"Mesh\" {\n\t\tVertices: *12 {\n"
+                 "\t\t\ta: 0,100,0,10,95,0,10,5,0,10,0,10\n\t\t}\n\t\tPolygonVertexIndex: *4 {\n\t\t\ta: 0,1,2,-4\n"
+                 "\t\t}\n\t\tGeometryVersion: 124\n\t}\n\tModel: 4001, \"Model::Body\", \"Mesh\" {\n\t\tVersion: 232\n"
+                 "\t}\n\tDeformer: 4002, \"Deformer::Skin\", \"Skin\" {\n\t\tVersion: 101\n\t}\n";
+      links += "\tC: \"OO\",4001,0\n\tC: \"OO\",4000,4001\n\tC: \"OO\",4002,4000\n";
+      for (int i = 0; i < 4; ++i) {
+        const double weight = i == 3 ? toe_weight : 1.0;
+        const std::string weights = weight > 0 ? fmt::format("\t\tIndexes: *1 {{\n\t\t\ta: {}\n\t\t}}\n\t\tWeights: *1 {{\n"
+                                                             "\t\t\ta: {}\n\t\t}}\n", i, weight)
+                                               : "\t\tIndexes: *0 {\n\t\t\ta: \n\t\t}\n\t\tWeights: *0 {\n\t\t\ta: \n\t\t}\n";
+        objects += fmt::format("\tDeformer: {}, \"SubDeformer::{}\", \"Cluster\" {{\n\t\tVersion: 100\n{}"
+                               "\t\tTransform: *16 {{\n\t\t\ta: 1,0,0,0,0,1,0,0,0,0,1,0,{},1\n\t\t}}\n"
+                               "\t\tTransformLink: *16 {{\n\t\t\ta: 1,0,0,0,0,1,0,0,0,0,1,0,{},1\n\t\t}}\n\t}}\n",
+                               4100 + i, names[i], weights, mesh_in_bone[i], bind_at[i]);
+        links += fmt::format("\tC: \"OO\",{},4002\n\tC: \"OO\",{},{}\n", 4100 + i, 1000 + i, 4100 + i);
+      }
+    }
+    const std::string time_mode_line =
+        time_mode ? fmt::format("\t\tP: \"TimeMode\", \"enum\", \"\", \"\",{}\n", *time_mode) : std::string();
+    return fmt::format(
+        "; FBX 7.4.0 project file\nFBXHeaderExtension:  {{\n\tFBXHeaderVersion: 1003\n\tFBXVersion: 7400\n}}\n"
+        "GlobalSettings:  {{\n\tVersion: 1000\n\tProperties70:  {{\n"
+        "\t\tP: \"UpAxis\", \"int\", \"Integer\", \"\",{}\n\t\tP: \"UpAxisSign\", \"int\", \"Integer\", \"\",{}\n"
+        "\t\tP: \"FrontAxis\", \"int\", \"Integer\", \"\",{}\n\t\tP: \"FrontAxisSign\", \"int\", \"Integer\", \"\",{}\n"
+        "\t\tP: \"CoordAxis\", \"int\", \"Integer\", \"\",{}\n\t\tP: \"CoordAxisSign\", \"int\", \"Integer\", \"\",{}\n"
+        "\t\tP: \"UnitScaleFactor\", \"double\", \"Number\", \"\",{}\n{}\t}}\n}}\n"
+        "Objects:  {{\n{}}}\nConnections:  {{\n{}}}\n",
+        up, up_sign, front, front_sign, coord, coord_sign, unit_cm, time_mode_line, objects, links);
+  }
+};
+
+// The toe of the leg, metres, when the upper leg has turned `degrees` about Y.
+glm::vec3 ToeM(double degrees) {
+  const double a = degrees * M_PI / 180;
+  return 0.01f * glm::vec3(10 + 10 * std::sin(a), 0, 10 * std::cos(a));
+}
+
+// Every joint position of a take, [frame * joints + joint].
+std::vector<glm::vec3> Positions(const Expected<Take>& take) {
+  EXPECT_TRUE(take) << take.error().message;
+  return take ? AllJointPositions(take->skeleton, take->animation) : std::vector<glm::vec3>{};
 }
 
 double WorstDistance(const std::vector<glm::vec3>& a, const std::vector<glm::vec3>& b) {
@@ -123,7 +242,7 @@ TEST(Fbx, ValidatorPassesOursAndReportsBrokenFiles) {
   ASSERT_TRUE(through_file) << through_file.error().message;
   EXPECT_TRUE(through_file->empty());
   // Cut off, or not FBX at all: one clear defect each, and the reader refuses them as bad input.
-  for (const std::string& broken : {original.substr(0, original.size() / 2), std::string("Kaydara FBX Binary  \0junk"),
+  for (const std::string& broken : {original.substr(0, original.size() / 2), std::string("Kaydara FBX Binary  \0junk", 25),
                                     std::string(4096, 'x')}) {
     const std::vector<std::string> defects = ValidateFbx(Bytes(broken));
     ASSERT_FALSE(defects.empty());
@@ -133,6 +252,140 @@ TEST(Fbx, ValidatorPassesOursAndReportsBrokenFiles) {
     EXPECT_EQ(take.error().kind, ErrorKind::kInput);
   }
   EXPECT_FALSE(ValidateFbx({}).empty());
+}
+
+
+TEST(Fbx, ASyntheticLegReadsToItsKnownPositions) {
+  Expected<Take> take = FbxFromBytes(AsciiLeg{}.Text());
+  ASSERT_TRUE(take) << take.error().message;
+  EXPECT_EQ(take->skeleton.names, (std::vector<std::string>{"Hips", "LeftUpLeg", "LeftFoot", "LeftToe_End"}));
+  ASSERT_EQ(take->animation.frame_count, 3);
+  EXPECT_DOUBLE_EQ(take->animation.fps, 30.0);
+  const std::vector<glm::vec3> p = Positions(take);
+  for (int f = 0; f < 3; ++f) {
+    EXPECT_LT(glm::length(p[f * 4 + 3] - ToeM(45.0 * f)), 1e-5) << "frame " << f;
+    EXPECT_LT(glm::length(p[f * 4 + 0] - glm::vec3(0, 1, 0)), 1e-6);
+  }
+}
+
+TEST(Fbx, EveryAxisSettingIsTheFilesOwn) {
+  const std::vector<glm::vec3> y_up = Positions(FbxFromBytes(AsciiLeg{}.Text()));
+  ASSERT_FALSE(y_up.empty());
+  struct Case {
+    const char* name;
+    AsciiLeg leg;
+    glm::vec3 (*ours)(glm::vec3);  // our position of a point the Y-up file has at p
+  };
+  std::vector<Case> cases;
+  AsciiLeg max;  // 3ds Max: Z up, -Y toward the viewer
+  max.up = 2, max.front = 1, max.front_sign = -1;
+  cases.push_back({"Z up", max, [](glm::vec3 p) { return glm::vec3(p.x, p.z, -p.y); }});
+  AsciiLeg turned;  // Y up, -Z toward the viewer, -X the third axis: a half turn about Y
+  turned.front_sign = -1, turned.coord_sign = -1;
+  cases.push_back({"turned", turned, [](glm::vec3 p) { return glm::vec3(-p.x, p.y, -p.z); }});
+  AsciiLeg left_handed;  // DirectX: Y up, +Z toward the viewer, -X: a mirror, kept
+  left_handed.coord_sign = -1;
+  cases.push_back({"left-handed", left_handed, [](glm::vec3 p) { return glm::vec3(-p.x, p.y, p.z); }});
+  AsciiLeg down;  // Y down
+  down.up_sign = -1, down.coord_sign = -1;
+  cases.push_back({"Y down", down, [](glm::vec3 p) { return glm::vec3(-p.x, -p.y, p.z); }});
+  for (const Case& c : cases) {
+    const std::vector<glm::vec3> read = Positions(FbxFromBytes(c.leg.Text()));
+    std::vector<glm::vec3> expected;
+    for (const glm::vec3& p : y_up) expected.push_back(c.ours(p));
+    EXPECT_LT(WorstDistance(read, expected), 1e-5) << c.name;
+  }
+  AsciiLeg inconsistent;
+  inconsistent.front = 1;  // up and front both Y
+  Expected<Take> refused = FbxFromBytes(inconsistent.Text());
+  ASSERT_FALSE(refused);
+  EXPECT_NE(refused.error().message.find("axes are inconsistent"), std::string::npos) << refused.error().message;
+}
+
+TEST(Fbx, TheFilesFrameRateIsKeptBetweenSparseKeys) {
+  AsciiLeg leg;
+  leg.time_mode = 11;  // 24 fps
+  leg.key_fps = 24;
+  leg.frames = {0, 10, 24};
+  leg.degrees = {0, 45, 90};
+  Expected<Take> take = FbxFromBytes(leg.Text());
+  ASSERT_TRUE(take) << take.error().message;
+  EXPECT_DOUBLE_EQ(take->animation.fps, 24.0);
+  ASSERT_EQ(take->animation.frame_count, 25);  // every frame from the first key to the last
+  const std::vector<glm::vec3> p = Positions(take);
+  EXPECT_LT(glm::length(p[10 * 4 + 3] - ToeM(45)), 1e-5);
+  EXPECT_LT(glm::length(p[24 * 4 + 3] - ToeM(90)), 1e-5);
+  EXPECT_LT(glm::length(p[5 * 4 + 3] - ToeM(22.5)), 1e-5);  // between keys, interpolated
+}
+
+TEST(Fbx, AOneFrameBakeKeepsItsUnkeyedBones) {
+  AsciiLeg leg;  // only the foot keyed, once: Assimp's default would drop the curve and the skeleton with it
+  leg.animated = "LeftFoot";
+  leg.frames = {0};
+  leg.degrees = {0};
+  leg.every_axis = true;
+  Expected<Take> take = FbxFromBytes(leg.Text());
+  ASSERT_TRUE(take) << take.error().message;
+  EXPECT_EQ(take->skeleton.names, (std::vector<std::string>{"Hips", "LeftUpLeg", "LeftFoot", "LeftToe_End"}));
+  EXPECT_EQ(take->animation.frame_count, 1);
+  EXPECT_LT(glm::length(Positions(take)[3] - ToeM(0)), 1e-5);
+}
+
+TEST(Fbx, ANameThatSeveralNodesShareIsRefused) {
+  AsciiLeg leg;  // the foot renamed Hips and keyed: which Hips moves?
+  leg.foot_name = "Hips";
+  leg.animated = "Hips";
+  Expected<Take> take = FbxFromBytes(leg.Text());
+  ASSERT_FALSE(take);
+  EXPECT_EQ(take.error().kind, ErrorKind::kInput);
+  EXPECT_NE(take.error().message.find("several nodes"), std::string::npos) << take.error().message;
+  const std::vector<std::string> defects = ValidateFbx(Bytes(leg.Text()));
+  ASSERT_FALSE(defects.empty());
+  EXPECT_NE(defects.front().find("several nodes"), std::string::npos) << defects.front();
+}
+
+TEST(Fbx, TheSkinsBonesAreTheJointsItsBindPoseTheRestAndItsWeightsAreChecked) {
+  AsciiLeg leg;
+  leg.skin = true;
+  leg.static_upper_leg_degrees = 30;  // saved mid-motion, as Blender saves the scene's frame
+  leg.toe_weight = 0;                 // a vertex no bone weighs is legal
+  EXPECT_TRUE(ValidateFbx(Bytes(leg.Text())).empty());
+  Expected<Take> take = FbxFromBytes(leg.Text());
+  ASSERT_TRUE(take) << take.error().message;
+  EXPECT_EQ(take->skeleton.JointCount(), 4);
+  for (int f = 0; f < 3; ++f) EXPECT_LT(glm::length(Positions(take)[f * 4 + 3] - ToeM(45.0 * f)), 1e-5) << f;
+  // The rest is the bind pose (the toe 5 cm below and 10 cm in front of the foot), not the saved turn of 30
+  // degrees (which puts it 5 cm aside and 8.7 cm in front).
+  EXPECT_LT(glm::length(take->skeleton.rest_offsets_m[3] - glm::vec3(0, -0.05f, 0.10f)), 1e-6);
+  leg.toe_weight = 0.5;  // one weighed half: not a skin
+  const std::vector<std::string> defects = ValidateFbx(Bytes(leg.Text()));
+  ASSERT_EQ(defects.size(), 1u);
+  EXPECT_NE(defects[0].find("sum to 0.5"), std::string::npos) << defects[0];
+}
+
+TEST(Fbx, AHierarchyTensOfThousandsDeepIsReadNotACrash) {
+  // Assimp's parser recursed once per level and overflowed the stack at about 15 000 (SIGSEGV).
+  constexpr int kDepth = 15000;
+  constexpr int kFirstId = 100000;  // clear of the animation's object ids (2000-2003)
+  std::string objects, links = fmt::format("\tC: \"OO\",{},0\n", kFirstId);
+  for (int i = 0; i < kDepth; ++i) {
+    objects += fmt::format("\tModel: {}, \"Model::J{}\", \"LimbNode\" {{\n\t\tVersion: 232\n\t\tProperties70:  {{\n"
+                           "\t\t\tP: \"Lcl Translation\", \"Lcl Translation\", \"\", \"A\",0,1,0\n\t\t}}\n\t}}\n", kFirstId + i, i);
+    if (i > 0) links += fmt::format("\tC: \"OO\",{},{}\n", kFirstId + i, kFirstId + i - 1);
+  }
+  AsciiLeg leg;
+  std::string text = leg.Text();
+  // The leg's header and animation curve, the curve moved onto the chain's first joint.
+  const size_t objects_at = text.find("Objects:"), stack = text.find("\tAnimationStack");
+  const size_t end = text.find("}\nConnections:");
+  text = fmt::format("{}Objects:  {{\n{}{}}}\nConnections:  {{\n{}\tC: \"OO\",2001,2000\n\tC: \"OO\",2002,2001\n"
+                     "\tC: \"OP\",2002,{}, \"Lcl Rotation\"\n\tC: \"OP\",2003,2002, \"d|Y\"\n}}\n",
+                     text.substr(0, objects_at), objects, text.substr(stack, end - stack), links, kFirstId);
+  Expected<Take> take = FbxFromBytes(text);
+  ASSERT_TRUE(take) << take.error().message;
+  EXPECT_EQ(take->skeleton.JointCount(), kDepth);
+  const std::vector<std::string> defects = ValidateFbx(Bytes(text));
+  EXPECT_TRUE(defects.empty()) << defects.front();
 }
 
 TEST(Fbx, TheRegistryReadsFbxByExtension) {

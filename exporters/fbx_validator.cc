@@ -19,7 +19,7 @@ void CheckSkins(const aiScene& scene, const fbx_internal::FlatNodes& flat, std::
     bool weights_finite = true;
     for (unsigned b = 0; b < mesh.mNumBones; ++b) {
       const aiBone& bone = *mesh.mBones[b];
-      if (flat.Find(bone.mName) < 0) {
+      if (flat.Find(bone.mName) == fbx_internal::FlatNodes::kNone) {
         defects->push_back(fmt::format("mesh {}: bone {} names no node", mesh.mName.C_Str(), bone.mName.C_Str()));
       }
       for (unsigned w = 0; w < bone.mNumWeights; ++w) {
@@ -33,7 +33,8 @@ void CheckSkins(const aiScene& scene, const fbx_internal::FlatNodes& flat, std::
     }
     if (!weights_finite) defects->push_back(fmt::format("mesh {}: a bone weight is negative, not finite or of no vertex", mesh.mName.C_Str()));
     for (unsigned v = 0; v < mesh.mNumVertices; ++v) {
-      if (std::abs(weight_sum[v] - 1) > 1e-3) {
+      // A vertex no bone weighs is legal (it stays in the bind pose); one weighed partly is not.
+      if (weight_sum[v] != 0 && std::abs(weight_sum[v] - 1) > 1e-3) {
         defects->push_back(fmt::format("mesh {}: weights of vertex {} sum to {:.6g}, not 1", mesh.mName.C_Str(), v, weight_sum[v]));
         break;  // one line per mesh: a broken skin has thousands
       }
@@ -47,7 +48,7 @@ void CheckAnimations(const aiScene& scene, const fbx_internal::FlatNodes& flat, 
     const aiAnimation& animation = *scene.mAnimations[a];
     for (unsigned c = 0; c < animation.mNumChannels; ++c) {
       const aiNodeAnim& channel = *animation.mChannels[c];
-      if (flat.Find(channel.mNodeName) < 0) {
+      if (flat.Find(channel.mNodeName) == fbx_internal::FlatNodes::kNone) {
         defects->push_back(fmt::format("animation {} channel {}: node {} does not exist", a, c, channel.mNodeName.C_Str()));
       }
     }
@@ -57,16 +58,25 @@ void CheckAnimations(const aiScene& scene, const fbx_internal::FlatNodes& flat, 
 }  // namespace
 
 std::vector<std::string> ValidateFbx(std::span<const uint8_t> bytes) {
-  Expected<fbx_internal::LoadedScene> loaded = fbx_internal::LoadScene(bytes);
-  if (!loaded) return {loaded.error().message};
-  const aiScene& scene = *loaded->scene;
-  const fbx_internal::FlatNodes flat = fbx_internal::Flatten(scene);
   std::vector<std::string> defects;
-  if (fbx_internal::SeedJoints(scene, flat).empty()) defects.push_back("no skeleton (no bones, no animated joints)");
-  CheckSkins(scene, flat, &defects);
-  CheckAnimations(scene, flat, &defects);
+  const Status status = fbx_internal::OnLargeStack([&]() -> Status {
+    Expected<fbx_internal::LoadedScene> loaded = fbx_internal::LoadScene(bytes);
+    if (!loaded) {
+      defects.push_back(loaded.error().message);
+      return {};
+    }
+    const aiScene& scene = *loaded->scene;
+    const fbx_internal::FlatNodes flat = fbx_internal::Flatten(scene);
+    Expected<std::vector<int>> seed = fbx_internal::SeedJoints(scene, flat);
+    if (!seed) defects.push_back(seed.error().message);
+    if (seed && seed->empty()) defects.push_back("no skeleton (no bones, no animated joints)");
+    CheckSkins(scene, flat, &defects);
+    CheckAnimations(scene, flat, &defects);
+    return {};
+  });
+  if (!status) defects.push_back(status.error().message);
   if (defects.empty()) {
-    // Key times, quaternions, transforms and the take itself: what the reader refuses is a defect.
+    // Key times, quaternions, transforms, axes and the take itself: what the reader refuses is a defect.
     std::istringstream in(std::string(bytes.begin(), bytes.end()));
     if (Expected<Take> take = ReadFbx(in, ImportOptions{}); !take) defects.push_back(take.error().message);
   }

@@ -369,8 +369,7 @@ Expected<std::vector<Track>> ReadTracks(const tinygltf::Model& model) {
   return tracks;
 }
 
-// The node tree: parents (first parent wins), children and names; cycles are refused by
-// node_tree::BuildTake.
+// The node tree: parents (first parent wins), children and names; a cycle is refused (ParentsFirst).
 Expected<node_tree::NodeTree> ReadTree(const tinygltf::Model& model) {
   const int nodes = static_cast<int>(model.nodes.size());
   node_tree::NodeTree tree;

@@ -297,7 +297,6 @@ Expected<tinygltf::Model> BuildModel(const Take& take, const ExportOptions& opti
   if (options.body_mesh) AddBody(take.skeleton, &buffers, &model);
   AddAnimation(take, world_from_node, &buffers, &model);
   buffers.Finish();
-  if (model.buffers[0].data.empty()) model.buffers.clear();  // no mesh, no frames: a buffer must not be empty
 
   tinygltf::Scene scene;
   scene.name = "Scene";

@@ -161,7 +161,7 @@ std::vector<std::string> JointNames(const NodeTree& tree, std::span<const int> o
   return names;
 }
 
-Expected<Timing> ChooseTiming(std::span<const Track> tracks) {
+Expected<Timing> ChooseTiming(std::span<const Track> tracks, double declared_fps) {
   Timing timing;
   std::vector<double> intervals;
   double start = INFINITY, end = -INFINITY;
@@ -174,12 +174,15 @@ Expected<Timing> ChooseTiming(std::span<const Track> tracks) {
       if (dt > 1e-6) intervals.push_back(dt);
     }
   }
+  if (declared_fps > 0) timing.fps = declared_fps;
   if (!std::isfinite(start)) return timing;
   timing.start_s = start;
-  if (intervals.empty()) return timing;
-  const auto middle = intervals.begin() + intervals.size() / 2;
-  std::nth_element(intervals.begin(), middle, intervals.end());
-  timing.fps = RoundFps(1.0 / *middle);
+  if (declared_fps <= 0) {
+    if (intervals.empty()) return timing;
+    const auto middle = intervals.begin() + intervals.size() / 2;
+    std::nth_element(intervals.begin(), middle, intervals.end());
+    timing.fps = RoundFps(1.0 / *middle);
+  }
   const double frames = std::floor((end - start) * timing.fps + 0.5) + 1;
   if (!(frames <= kMaxFrames)) {
     return MakeError(ErrorKind::kInput, fmt::format("animation too long ({} s at {} fps)", end - start, timing.fps));
@@ -190,7 +193,7 @@ Expected<Timing> ChooseTiming(std::span<const Track> tracks) {
 
 Expected<Take> BuildTake(const NodeTree& tree, std::span<const int> order, std::span<const LocalPose> rest_local,
                          std::span<const Track> tracks, const Timing& timing, double metres_per_unit,
-                         std::string_view format) {
+                         std::string_view format, std::span<const LocalPose> bind_local) {
   Expected<std::vector<int>> parents_first = ParentsFirst(tree);
   if (!parents_first) return std::unexpected(parents_first.error());
   const int joints = static_cast<int>(order.size());
@@ -221,8 +224,13 @@ Expected<Take> BuildTake(const NodeTree& tree, std::span<const int> order, std::
   std::vector<glm::dvec3> position_m;
   std::vector<glm::dquat> orientation;
   // frame -1 is the rest pose.
+  const std::span<const LocalPose> rest_pose = bind_local.empty() ? rest_local : bind_local;
   auto joint_poses = [&](int frame) {
-    local.assign(rest_local.begin(), rest_local.end());
+    if (frame < 0) {
+      local.assign(rest_pose.begin(), rest_pose.end());
+    } else {
+      local.assign(rest_local.begin(), rest_local.end());
+    }
     const double t = timing.start_s + frame / timing.fps;
     for (const Track& track : frame < 0 ? std::span<const Track>() : tracks) {
       LocalPose& pose = local[track.node];

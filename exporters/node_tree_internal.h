@@ -48,7 +48,8 @@ std::vector<int> OrderJoints(const NodeTree& tree, std::span<const int> seed);
 // synthetic root, with "_<k>" added to repeats.
 std::vector<std::string> JointNames(const NodeTree& tree, std::span<const int> order);
 
-// A node's local transform: TRS, or a static matrix that no channel animates.
+// A node's local transform in its parent's frame, in file units: TRS, or a static matrix that no channel
+// animates.
 struct LocalPose {
   glm::dvec3 translation{0.0};
   glm::dquat rotation{1, 0, 0, 0};
@@ -62,7 +63,8 @@ struct LocalPose {
 
 enum class Path { kTranslation, kRotation, kScale };
 
-// One animated property of one node, its key times in seconds.
+// One animated property of one node: key times in seconds, values in the node's local terms and file units
+// (translation, scale, or an x, y, z, w rotation).
 struct Track {
   int node = -1;
   Path path = Path::kTranslation;
@@ -76,20 +78,22 @@ struct Track {
   glm::dvec4 Sample(double t) const;
 };
 
-// Frame rate and frame times from the key times: fps = 1 / the median key interval, rounded to whole
-// frames except the NTSC rates; frames span the first to the last key.
+// Frame rate and frame times from the key times: fps = `declared_fps` when the file states its rate (> 0),
+// else 1 / the median key interval, rounded to whole frames except the NTSC rates; frames span the first to
+// the last key.
 struct Timing {
   double fps = kDefaultFps;
   double start_s = 0;
   int frame_count = 1;
 };
-Expected<Timing> ChooseTiming(std::span<const Track> tracks);
+Expected<Timing> ChooseTiming(std::span<const Track> tracks, double declared_fps = 0);
 
 // The take of joints `order` (from OrderJoints) over timing.frame_count frames: every node at its
-// `rest_local` pose, with the tracks applied per frame; positions scaled by metres_per_unit. `format`
-// names the file kind in errors ("glTF", "FBX").
+// `rest_local` pose, with the tracks applied per frame; positions scaled by metres_per_unit. The rest pose
+// is `bind_local` where given (a skin's bind pose, when the static transforms are some other pose), else
+// `rest_local`. `format` names the file kind in errors ("glTF", "FBX").
 Expected<Take> BuildTake(const NodeTree& tree, std::span<const int> order, std::span<const LocalPose> rest_local,
                          std::span<const Track> tracks, const Timing& timing, double metres_per_unit,
-                         std::string_view format);
+                         std::string_view format, std::span<const LocalPose> bind_local = {});
 
 }  // namespace vid2rig::node_tree
