@@ -23,7 +23,7 @@ Status WriteFbx(const Take& take, const ExportOptions& options, std::ostream& ou
 // "blender" found on PATH; empty when none is found.
 std::string FindBlender(const ExportOptions& options);
 
-// Reads the skin's bones (or, without a skin, the skeleton of LimbNodes around the animated joints) and the
+// Reads the skin's bones (or, without a skin, the skeleton tree the animation keys most) and the
 // first animation of an FBX file (binary or ASCII, as Assimp reads them), resampled at the file's frame
 // rate (its TimeMode; from the key spacing when it has none), keys interpolated linearly. Units and axes
 // come from the file's own settings (UnitScaleFactor in centimetres, options.metres_per_unit overriding

@@ -45,12 +45,12 @@ struct FlatNodes {
 };
 FlatNodes Flatten(const aiScene& scene);
 
-// The nodes that are joints before their ancestors are added: the bones of every mesh; without a skin,
-// the skeleton around the first animation's channels: the nodes under their common ancestor, widened up
-// through its bone-like parents (not the scene root, a Null object or a mesh), that are neither Nulls nor
-// meshes. So bones that are not keyed stay joints, and the armature object above the bones (a Null, which
-// Blender animates with the unit scale) does not become one. Errors for a bone or channel name that
-// several nodes share.
+// The nodes that are joints before their ancestors are added: the bones of every mesh; without a skin, a
+// skeleton: an unbroken tree of skeletal nodes (not the scene root, a Null object, a mesh, a camera or a
+// light), the one with the most nodes the first animation keys. So bones that are not keyed stay joints,
+// and neither the armature object above the bones (a Null, which Blender animates with the unit scale),
+// a helper Null inside, a prop nor a camera becomes one. Errors for a bone or channel name that several
+// nodes share.
 Expected<std::vector<int>> SeedJoints(const aiScene& scene, const FlatNodes& flat);
 
 }  // namespace vid2rig::fbx_internal

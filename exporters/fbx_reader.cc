@@ -5,6 +5,8 @@
 // rate guessed from its key times.
 #include <pthread.h>
 
+#include <unordered_set>
+
 #include <algorithm>
 #include <cmath>
 #include <exception>
@@ -31,17 +33,44 @@ Status OnLargeStack(const std::function<Status()>& work) {
       j.result = (*j.work)();
     } catch (const std::exception& e) {
       j.result = MakeError(ErrorKind::kInput, fmt::format("the FBX reader failed: {}", e.what()));
+    } catch (...) {
+      j.result = MakeError(ErrorKind::kInput, "the FBX reader failed");
     }
     return nullptr;
   };
-  pthread_attr_t attributes;
-  pthread_t thread;
-  const bool made = pthread_attr_init(&attributes) == 0 && pthread_attr_setstacksize(&attributes, size_t{1} << 30) == 0 &&
-                    pthread_create(&thread, &attributes, run, &job) == 0;
-  pthread_attr_destroy(&attributes);
-  if (!made) return work();  // no thread to be had: the caller's own stack
-  pthread_join(thread, nullptr);
+  // Smaller stacks where 1 GiB cannot be reserved (overcommit off, ulimit -v): still far deeper than 8 MiB.
+  for (size_t stack_bytes : {size_t{1} << 30, size_t{256} << 20, size_t{64} << 20}) {
+    pthread_attr_t attributes;
+    if (pthread_attr_init(&attributes) != 0) break;
+    pthread_t thread;
+    const bool started = pthread_attr_setstacksize(&attributes, stack_bytes) == 0 &&
+                         pthread_create(&thread, &attributes, run, &job) == 0;
+    pthread_attr_destroy(&attributes);
+    if (started) {
+      pthread_join(thread, nullptr);
+      return job.result;
+    }
+  }
+  run(&job);  // no thread to be had: the caller's own stack
   return job.result;
+}
+
+// Assimp 5.2.5 gives two clusters whose nodes share a name one aiBone, listed twice, and its scene
+// destructor then frees it twice (an abort). The repeats are dropped as soon as the scene is loaded; the
+// name itself is refused by SeedJoints.
+void DropRepeatedBones(const aiScene* scene) {
+  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+    aiMesh* mesh = scene->mMeshes[m];
+    std::unordered_set<const aiBone*> seen;
+    for (unsigned b = 0; b < mesh->mNumBones; ++b) {
+      if (mesh->mBones[b] && !seen.insert(mesh->mBones[b]).second) mesh->mBones[b] = nullptr;
+    }
+    unsigned kept = 0;
+    for (unsigned b = 0; b < mesh->mNumBones; ++b) {
+      if (mesh->mBones[b]) mesh->mBones[kept++] = mesh->mBones[b];
+    }
+    mesh->mNumBones = kept;
+  }
 }
 
 Expected<LoadedScene> LoadScene(std::span<const uint8_t> bytes) {
@@ -51,8 +80,6 @@ Expected<LoadedScene> LoadScene(std::span<const uint8_t> bytes) {
     loaded.importer = std::make_unique<Assimp::Importer>();
     loaded.importer->SetPropertyBool(AI_CONFIG_IMPORT_FBX_PRESERVE_PIVOTS, false);
     loaded.importer->SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_TEXTURES, false);
-    loaded.importer->SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_CAMERAS, false);
-    loaded.importer->SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_LIGHTS, false);
     // Assimp drops a curve of one key equal to the static value: a one-frame bake would lose its animation.
     loaded.importer->SetPropertyBool(AI_CONFIG_IMPORT_FBX_OPTIMIZE_EMPTY_ANIMATION_CURVES, false);
     loaded.scene = loaded.importer->ReadFileFromMemory(bytes.data(), bytes.size(), 0, "fbx");
@@ -62,6 +89,7 @@ Expected<LoadedScene> LoadScene(std::span<const uint8_t> bytes) {
   if (!loaded.scene || !loaded.scene->mRootNode) {
     return MakeError(ErrorKind::kInput, fmt::format("not an FBX file Assimp reads ({})", loaded.importer->GetErrorString()));
   }
+  DropRepeatedBones(loaded.scene);
   return loaded;
 }
 
@@ -113,40 +141,40 @@ Expected<std::vector<int>> SeedJoints(const aiScene& scene, const FlatNodes& fla
     }
   }
   if (!seed.empty() || scene.mNumAnimations == 0) return seed;
-  const auto is_null = [&](int n) {
+  // Skeletal: not the scene root, a Null object, a mesh, a camera or a light.
+  std::unordered_set<std::string> not_bones;
+  for (unsigned i = 0; i < scene.mNumCameras; ++i) not_bones.insert(scene.mCameras[i]->mName.C_Str());
+  for (unsigned i = 0; i < scene.mNumLights; ++i) not_bones.insert(scene.mLights[i]->mName.C_Str());
+  const size_t nodes = flat.nodes.size();
+  std::vector<bool> skeletal(nodes, false);
+  for (size_t n = 1; n < nodes; ++n) {
     bool null = false;
     if (flat.nodes[n]->mMetaData) flat.nodes[n]->mMetaData->Get("IsNull", null);
-    return null;
-  };
-  const auto skeletal = [&](int n) { return n > 0 && !is_null(n) && flat.nodes[n]->mNumMeshes == 0; };
-  // The common ancestor of the animated skeletal nodes (their paths from the root share a prefix).
+    skeletal[n] = !null && flat.nodes[n]->mNumMeshes == 0 && !not_bones.count(flat.nodes[n]->mName.C_Str());
+  }
+  // Each skeletal node's skeleton: the topmost of its unbroken run of skeletal ancestors (parents come first
+  // in the flattening, so one pass). The skeleton with the most keyed nodes is the character's.
+  std::vector<int> top(nodes, -1);
+  for (size_t n = 1; n < nodes; ++n) {
+    if (skeletal[n]) top[n] = skeletal[flat.parent[n]] ? top[flat.parent[n]] : static_cast<int>(n);
+  }
+  std::unordered_map<int, int> keyed;  // top -> keyed nodes in its skeleton
   const aiAnimation* animation = scene.mAnimations[0];
-  std::vector<int> prefix;
   for (unsigned c = 0; c < animation->mNumChannels; ++c) {
     const aiString& name = animation->mChannels[c]->mNodeName;
     if (flat.Find(name) == FlatNodes::kNone) continue;  // the validator reports it
     Expected<int> n = flat.Named(name, fmt::format("animation channel {}", c));
     if (!n) return std::unexpected(n.error());
-    if (!skeletal(*n)) continue;
-    std::vector<int> path;
-    for (int a = *n; a >= 0; a = flat.parent[a]) path.push_back(a);
-    std::reverse(path.begin(), path.end());
-    if (prefix.empty()) {
-      prefix = path;
-    } else {
-      size_t shared = 0;
-      while (shared < prefix.size() && shared < path.size() && prefix[shared] == path[shared]) ++shared;
-      prefix.resize(shared);
-    }
+    if (skeletal[*n]) ++keyed[top[*n]];
   }
-  if (prefix.empty()) return seed;
-  int top = prefix.back();
-  while (skeletal(flat.parent[top])) top = flat.parent[top];
-  // The subtree under `top`: flattened depth first, so it is the run of nodes after it deeper than it.
-  std::vector<int> node_depth(flat.nodes.size(), 0);
-  for (size_t n = 1; n < flat.nodes.size(); ++n) node_depth[n] = node_depth[flat.parent[n]] + 1;
-  for (size_t n = top; n < flat.nodes.size() && (n == static_cast<size_t>(top) || node_depth[n] > node_depth[top]); ++n) {
-    if (skeletal(static_cast<int>(n))) take(static_cast<int>(n));
+  int chosen = -1, most = 0;
+  for (const auto& [root, count] : keyed) {
+    if (count > most || (count == most && root < chosen)) chosen = root, most = count;
+  }
+  if (chosen < 0) return seed;
+  // Its nodes: below a Null helper, a prop mesh or a camera inside it, a node has a top of its own.
+  for (size_t n = chosen; n < nodes; ++n) {
+    if (top[n] == chosen) take(static_cast<int>(n));
   }
   return seed;
 }
@@ -293,7 +321,7 @@ Expected<std::vector<LocalPose>> BindPose(const aiScene& scene, const fbx_intern
     }
   }
   std::vector<bool> bound(nodes, false);
-  std::vector<glm::dmat4> bind_world = world;
+  std::vector<glm::dmat4> bound_world(nodes);
   for (unsigned m = 0; m < scene.mNumMeshes; ++m) {
     if (mesh_node[m] < 0) continue;
     for (unsigned b = 0; b < scene.mMeshes[m]->mNumBones; ++b) {
@@ -304,14 +332,20 @@ Expected<std::vector<LocalPose>> BindPose(const aiScene& scene, const fbx_intern
       if (!Finite(offset) || std::abs(glm::determinant(offset)) < 1e-12) {
         return MakeError(ErrorKind::kInput, fmt::format("bone {}: degenerate bind (offset) matrix", bone.mName.C_Str()));
       }
-      bind_world[n] = world[mesh_node[m]] * glm::inverse(offset);
+      bound_world[n] = world[mesh_node[m]] * glm::inverse(offset);
       bound[n] = true;
     }
   }
   if (std::none_of(bound.begin(), bound.end(), [](bool b) { return b; })) return std::vector<LocalPose>{};
+  // Top-down: a bound node at its bind world, any other at its static place under its parent's bind world
+  // (a skin may leave out a bone in the middle of a chain: Maya writes clusters only for the bones that
+  // deform).
+  std::vector<glm::dmat4> bind_world(nodes);
   std::vector<LocalPose> bind_local = static_local;
-  for (size_t n = 1; n < nodes; ++n) {
-    if (bound[n]) bind_local[n + 1] = LocalPose::FromMatrix(glm::inverse(bind_world[flat.parent[n]]) * bind_world[n]);
+  for (size_t n = 0; n < nodes; ++n) {
+    const glm::dmat4 parent_world = n == 0 ? glm::dmat4(1.0) : bind_world[flat.parent[n]];
+    bind_world[n] = bound[n] ? bound_world[n] : parent_world * static_local[n + 1].Matrix();
+    if (bound[n]) bind_local[n + 1] = LocalPose::FromMatrix(glm::inverse(parent_world) * bind_world[n]);
   }
   return bind_local;
 }
@@ -321,7 +355,7 @@ Expected<std::vector<LocalPose>> BindPose(const aiScene& scene, const fbx_intern
 double DeclaredFps(const aiScene& scene) {
   if (scene.mNumAnimations == 0 || SceneSetting<int>(scene, "FrameRate", 0) == 0) return 0;
   const double fps = scene.mAnimations[0]->mTicksPerSecond;
-  return fps >= 0.01 && fps <= 1000 ? fps : 0;
+  return fps >= 0.01 && fps <= 1000 ? node_tree::SnapNtsc(fps) : 0;  // Assimp's 29.9700262 is 30000/1001
 }
 
 Expected<Take> ReadScene(const aiScene& scene, const ImportOptions& options) {
@@ -329,7 +363,11 @@ Expected<Take> ReadScene(const aiScene& scene, const ImportOptions& options) {
   Expected<std::vector<int>> file_seed = fbx_internal::SeedJoints(scene, flat);
   if (!file_seed) return std::unexpected(file_seed.error());
   if (file_seed->empty()) return MakeError(ErrorKind::kInput, "FBX file has no skeleton (no bones, no animated joints)");
-  Expected<glm::dmat4> ours_from_file = OursFromFile(scene);
+  // Before the per-joint work, which grows with joints x depth on a hostile chain.
+  if (file_seed->size() > node_tree::kMaxJoints) {
+    return MakeError(ErrorKind::kInput, fmt::format("FBX skeleton has more than {} joints", node_tree::kMaxJoints));
+  }
+  Expected<glm::dmat4> ours_from_file = options.fix_up_axis ? OursFromFile(scene) : glm::dmat4(1.0);
   if (!ours_from_file) return std::unexpected(ours_from_file.error());
 
   // Node 0 turns the file's axes into ours; the file's nodes follow, shifted by one.
@@ -338,7 +376,7 @@ Expected<Take> ReadScene(const aiScene& scene, const ImportOptions& options) {
   tree.parent.push_back(-1);
   tree.children.push_back({1});
   tree.names.push_back("");
-  rest_local.push_back(LocalPose::FromMatrix(options.fix_up_axis ? *ours_from_file : glm::dmat4(1.0)));
+  rest_local.push_back(LocalPose::FromMatrix(*ours_from_file));
   tree.children.resize(flat.nodes.size() + 1);
   for (size_t n = 0; n < flat.nodes.size(); ++n) {
     tree.parent.push_back(flat.parent[n] + 1);  // the file's root (-1) goes under node 0

@@ -79,6 +79,8 @@ struct AsciiLeg {
   double toe_weight = 1;
   bool every_axis = false;  // key X and Z too (with 0): what a baked export writes
   double static_upper_leg_degrees = 0;  // the upper leg's static turn about Y (the pose the file is saved in)
+  double static_foot_degrees = 0;       // the foot's
+  bool foot_cluster = true;             // with a skin: false leaves the foot out of it (Maya: bones that deform)
 
   std::string Text() const {
     constexpr long long kTicksPerSecond = 46186158000;  // FBX time unit
@@ -87,10 +89,11 @@ struct AsciiLeg {
     std::string objects, links = "\tC: \"OO\",1000,0\n";
     int animated_id = 0;
     for (int i = 0; i < 4; ++i) {
-      const std::string turn = i == 1 && static_upper_leg_degrees != 0
-                                   ? fmt::format("\t\t\tP: \"Lcl Rotation\", \"Lcl Rotation\", \"\", \"A\",0,{},0\n",
-                                                 static_upper_leg_degrees)
-                                   : std::string();
+      const double static_degrees = i == 1 ? static_upper_leg_degrees : i == 2 ? static_foot_degrees : 0;
+      const std::string turn =
+          static_degrees != 0
+              ? fmt::format("\t\t\tP: \"Lcl Rotation\", \"Lcl Rotation\", \"\", \"A\",0,{},0\n", static_degrees)
+              : std::string();
       objects += fmt::format("\tModel: {}, \"Model::{}\", \"LimbNode\" {{\n\t\tVersion: 232\n\t\tProperties70:  {{\n"
                              "\t\t\tP: \"Lcl Translation\", \"Lcl Translation\", \"\", \"A\",{}\n{}\t\t}}\n\t}}\n",
                              1000 + i, names[i], offsets[i], turn);
@@ -139,6 +142,7 @@ struct AsciiLeg {
                  "\t}\n\tDeformer: 4002, \"Deformer::Skin\", \"Skin\" {\n\t\tVersion: 101\n\t}\n";
       links += "\tC: \"OO\",4001,0\n\tC: \"OO\",4000,4001\n\tC: \"OO\",4002,4000\n";
       for (int i = 0; i < 4; ++i) {
+        if (i == 2 && !foot_cluster) continue;
         const double weight = i == 3 ? toe_weight : 1.0;
         const std::string weights = weight > 0 ? fmt::format("\t\tIndexes: *1 {{\n\t\t\ta: {}\n\t\t}}\n\t\tWeights: *1 {{\n"
                                                              "\t\t\ta: {}\n\t\t}}\n", i, weight)
@@ -347,20 +351,65 @@ TEST(Fbx, ANameThatSeveralNodesShareIsRefused) {
 TEST(Fbx, TheSkinsBonesAreTheJointsItsBindPoseTheRestAndItsWeightsAreChecked) {
   AsciiLeg leg;
   leg.skin = true;
-  leg.static_upper_leg_degrees = 30;  // saved mid-motion, as Blender saves the scene's frame
-  leg.toe_weight = 0;                 // a vertex no bone weighs is legal
+  leg.static_foot_degrees = 30;  // saved mid-motion, as Blender saves the scene's frame; the foot is not keyed
+  leg.toe_weight = 0;            // a vertex no bone weighs is legal
   EXPECT_TRUE(ValidateFbx(Bytes(leg.Text())).empty());
   Expected<Take> take = FbxFromBytes(leg.Text());
   ASSERT_TRUE(take) << take.error().message;
   EXPECT_EQ(take->skeleton.JointCount(), 4);
-  for (int f = 0; f < 3; ++f) EXPECT_LT(glm::length(Positions(take)[f * 4 + 3] - ToeM(45.0 * f)), 1e-5) << f;
-  // The rest is the bind pose (the toe 5 cm below and 10 cm in front of the foot), not the saved turn of 30
-  // degrees (which puts it 5 cm aside and 8.7 cm in front).
+  // Frames start from the saved pose (the foot's 30 degrees stay), the rest is the bind pose: the toe 5 cm
+  // below and 10 cm in front of the foot, not 5 cm aside and 8.7 cm in front as saved.
+  for (int f = 0; f < 3; ++f) EXPECT_LT(glm::length(Positions(take)[f * 4 + 3] - ToeM(45.0 * f + 30)), 1e-5) << f;
   EXPECT_LT(glm::length(take->skeleton.rest_offsets_m[3] - glm::vec3(0, -0.05f, 0.10f)), 1e-6);
   leg.toe_weight = 0.5;  // one weighed half: not a skin
   const std::vector<std::string> defects = ValidateFbx(Bytes(leg.Text()));
   ASSERT_EQ(defects.size(), 1u);
   EXPECT_NE(defects[0].find("sum to 0.5"), std::string::npos) << defects[0];
+}
+
+
+TEST(Fbx, ABoneTheSkinLeavesOutKeepsItsPlaceInTheBindPose) {
+  AsciiLeg leg;  // the upper leg bound unturned but saved turned; the foot not in the skin
+  leg.skin = true;
+  leg.foot_cluster = false;
+  leg.static_upper_leg_degrees = 30;
+  Expected<Take> take = FbxFromBytes(leg.Text());
+  ASSERT_TRUE(take) << take.error().message;
+  ASSERT_EQ(take->skeleton.JointCount(), 4);
+  // The foot's bind place hangs from the upper leg's bind pose, not from its saved turn.
+  EXPECT_LT(glm::length(take->skeleton.rest_offsets_m[2] - glm::vec3(0, -0.90f, 0)), 1e-6);
+  EXPECT_LT(glm::length(take->skeleton.rest_offsets_m[3] - glm::vec3(0, -0.05f, 0.10f)), 1e-6);
+  for (int f = 0; f < 3; ++f) EXPECT_LT(glm::length(Positions(take)[f * 4 + 3] - ToeM(45.0 * f)), 1e-5) << f;
+  EXPECT_TRUE(take->animation.local_translations_m.empty());  // bones keep their lengths: no moving offsets
+}
+
+TEST(Fbx, SkinBonesOfOneSharedNameAreRefusedNotACrash) {
+  AsciiLeg leg;  // Assimp 5.2.5 made the two clusters one bone and freed it twice (an abort)
+  leg.skin = true;
+  leg.foot_name = "Hips";
+  Expected<Take> take = FbxFromBytes(leg.Text());
+  ASSERT_FALSE(take);
+  EXPECT_NE(take.error().message.find("several nodes"), std::string::npos) << take.error().message;
+  EXPECT_FALSE(ValidateFbx(Bytes(leg.Text())).empty());
+}
+
+TEST(Fbx, KeysDenserThanTheDeclaredRateAreSamplesOfTheirOwnAndNtscIsExact) {
+  AsciiLeg capture;  // 120 Hz keys in a scene that says 30 fps
+  capture.time_mode = 6;
+  capture.key_fps = 120;
+  capture.frames = {0, 1, 2, 3, 4, 5, 6, 7, 8};
+  capture.degrees = {0, 10, 20, 30, 40, 50, 60, 70, 80};
+  Expected<Take> take = FbxFromBytes(capture.Text());
+  ASSERT_TRUE(take) << take.error().message;
+  EXPECT_DOUBLE_EQ(take->animation.fps, 120.0);
+  EXPECT_EQ(take->animation.frame_count, 9);
+  AsciiLeg ntsc;  // TimeMode 9: NTSC full frame, which Assimp gives as 29.9700262
+  ntsc.time_mode = 9;
+  ntsc.key_fps = 30000.0 / 1001;
+  Expected<Take> video = FbxFromBytes(ntsc.Text());
+  ASSERT_TRUE(video) << video.error().message;
+  EXPECT_DOUBLE_EQ(video->animation.fps, 30000.0 / 1001);
+  EXPECT_EQ(video->animation.frame_count, 3);
 }
 
 TEST(Fbx, AHierarchyTensOfThousandsDeepIsReadNotACrash) {

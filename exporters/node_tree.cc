@@ -17,10 +17,8 @@ constexpr double kKeySnap = 1e-3;  // share of a key interval
 // Whole frames per second, except the NTSC rates (29.97 = 30000/1001...), which video takes carry and
 // which rounding would turn into a drift of a frame every ~33 s.
 double RoundFps(double keys_per_second) {
-  for (double ntsc : {24000.0 / 1001, 30000.0 / 1001, 60000.0 / 1001, 120000.0 / 1001}) {
-    if (std::abs(keys_per_second - ntsc) < 2e-4 * ntsc) return ntsc;
-  }
-  return std::clamp(std::round(keys_per_second), 1.0, 240.0);
+  const double ntsc = SnapNtsc(keys_per_second);
+  return ntsc != keys_per_second ? ntsc : std::clamp(std::round(keys_per_second), 1.0, 240.0);
 }
 
 // The rotation part of a world matrix (scale and shear removed by Gram-Schmidt).
@@ -47,6 +45,13 @@ void WorldMatrices(std::span<const int> parents_first, const NodeTree& tree, std
 }
 
 }  // namespace
+
+double SnapNtsc(double fps) {
+  for (double ntsc : {24000.0 / 1001, 30000.0 / 1001, 60000.0 / 1001, 120000.0 / 1001}) {
+    if (std::abs(fps - ntsc) < 2e-4 * ntsc) return ntsc;
+  }
+  return fps;
+}
 
 glm::dmat4 LocalPose::Matrix() const {
   if (matrix) return *matrix;
@@ -177,11 +182,11 @@ Expected<Timing> ChooseTiming(std::span<const Track> tracks, double declared_fps
   if (declared_fps > 0) timing.fps = declared_fps;
   if (!std::isfinite(start)) return timing;
   timing.start_s = start;
-  if (declared_fps <= 0) {
-    if (intervals.empty()) return timing;
+  if (!intervals.empty()) {
     const auto middle = intervals.begin() + intervals.size() / 2;
     std::nth_element(intervals.begin(), middle, intervals.end());
-    timing.fps = RoundFps(1.0 / *middle);
+    // Keys at least a third of a frame closer than the declared rate are samples of their own rate.
+    if (declared_fps <= 0 || *middle < 0.75 / declared_fps) timing.fps = RoundFps(1.0 / *middle);
   }
   const double frames = std::floor((end - start) * timing.fps + 0.5) + 1;
   if (!(frames <= kMaxFrames)) {
@@ -197,7 +202,9 @@ Expected<Take> BuildTake(const NodeTree& tree, std::span<const int> order, std::
   Expected<std::vector<int>> parents_first = ParentsFirst(tree);
   if (!parents_first) return std::unexpected(parents_first.error());
   const int joints = static_cast<int>(order.size());
-  if (joints > 32767) return MakeError(ErrorKind::kInput, fmt::format("{} skeleton has more than 32767 joints", format));
+  if (order.size() > kMaxJoints) {
+    return MakeError(ErrorKind::kInput, fmt::format("{} skeleton has more than {} joints", format, kMaxJoints));
+  }
   const int frames = timing.frame_count;
   if (static_cast<size_t>(frames) * tree.Size() > kMaxSamples) {
     return MakeError(ErrorKind::kInput, fmt::format("animation too large ({} frames x {} nodes)", frames, tree.Size()));

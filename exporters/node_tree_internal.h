@@ -27,6 +27,10 @@ namespace vid2rig::node_tree {
 inline constexpr int kMaxFrames = 1'000'000;
 inline constexpr size_t kMaxSamples = 50'000'000;  // frames x nodes evaluated; bounds work on hostile files
 inline constexpr double kDefaultFps = 30.0;
+inline constexpr size_t kMaxJoints = 32767;  // joint indices are int16
+
+// The NTSC rate (24000/1001, 30000/1001, 60000/1001, 120000/1001) within 0.02 % of `fps`, else `fps`.
+double SnapNtsc(double fps);
 
 // A file's nodes. children[n] holds only the nodes whose parent is n (a node listed under two parents
 // belongs to the first), in file order.
@@ -79,8 +83,8 @@ struct Track {
 };
 
 // Frame rate and frame times from the key times: fps = `declared_fps` when the file states its rate (> 0),
-// else 1 / the median key interval, rounded to whole frames except the NTSC rates; frames span the first to
-// the last key.
+// unless the keys come clearly faster (a 120 Hz capture saved in a 30 fps scene), else 1 / the median key
+// interval, rounded to whole frames except the NTSC rates; frames span the first to the last key.
 struct Timing {
   double fps = kDefaultFps;
   double start_s = 0;
