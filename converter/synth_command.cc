@@ -197,7 +197,7 @@ Status RunSynth(SynthCommandOptions& command) {
 void AddSynthCommand(CLI::App& app, int* exit_code) {
   auto command = std::make_shared<SynthCommandOptions>();
   SynthOptions& o = command->synth;
-  CLI::App* cmd = app.add_subcommand("synth", "Render a mocap file (.bvh .glb .gltf) as a monocular video with ground truth");
+  CLI::App* cmd = app.add_subcommand("synth", "Render a mocap file (.bvh .glb .gltf .fbx) as a monocular video with ground truth");
   cmd->add_option("MOCAP", command->mocap_path, "Mocap of a known rig (CMU, Mixamo, Bandai, iClone, body model)")->required();
   cmd->add_option("-o,--output", command->video_path, "Video to write (.mp4 or .avi)")->required();
   cmd->add_option("--truth", command->truth_path, "Ground-truth JSON to write (default: beside the video, .truth.json)");

@@ -5,12 +5,11 @@
 // rate guessed from its key times.
 #include <pthread.h>
 
-#include <unordered_set>
-
 #include <algorithm>
 #include <cmath>
 #include <exception>
 #include <iterator>
+#include <unordered_set>
 
 #include <assimp/config.h>
 #include <fmt/format.h>
