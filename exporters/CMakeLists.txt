@@ -31,6 +31,6 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS blender/glb_to_fb
 target_include_directories(vid2rig_exporters PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
 
 vid2rig_add_test(exporters_test
-  SOURCES atomic_file_test.cc body_mesh_test.cc bvh_test.cc fbx_test.cc gltf_test.cc joints_json_test.cc registry_test.cc
-          signal_cleanup_test.cc units_test.cc validator_test.cc
+  SOURCES atomic_file_test.cc body_mesh_test.cc bvh_test.cc fbx_test.cc gltf_test.cc joints_json_test.cc node_tree_test.cc
+          registry_test.cc signal_cleanup_test.cc units_test.cc validator_test.cc
   LIBS vid2rig::exporters TinyGLTF::TinyGLTF assimp::assimp nlohmann_json::nlohmann_json)

@@ -214,6 +214,12 @@ TEST(Bvh, DecimalsOptionAndNoNegativeZero) {
   const std::string& first_frame = lines[LineIndexOf(lines, "Frame Time:") + 1];
   EXPECT_TRUE(first_frame.ends_with(" 0.000 0.000 0.000")) << first_frame;
   EXPECT_EQ(first_frame.find("-0.000 "), std::string::npos) << first_frame;
+  // Offsets too: a file read from another tool carries float dust such as -1e-9 (FBX through Assimp).
+  take.skeleton.rest_offsets_m[1] = glm::vec3(-1e-9f, 0.1f, -0.0f);
+  const std::string text = Written(take, options);
+  EXPECT_NE(text.find("\tOFFSET 0.000000 0.100000 0.000000\n"), std::string::npos) << text.substr(0, 200);
+  EXPECT_EQ(text.find("OFFSET -0.000000"), std::string::npos);
+  EXPECT_EQ(text.find(" -0.000000"), std::string::npos);
   options.bvh_decimals = 0;
   std::ostringstream out;
   EXPECT_FALSE(WriteBvh(take, options, out).has_value());

@@ -42,6 +42,27 @@ glm::vec3 EndSite(const Skeleton& skeleton, int joint) {
   return 0.25f * bone_m;
 }
 
+struct ValueFormat {
+  int decimals = 6;
+  double rounds_to_zero = 0.5e-6;  // |values| below this are written as 0, not "-0.000000"
+};
+
+// Appends " value"; false when the value is not finite.
+bool AppendValue(double value, const ValueFormat& format, std::string* line) {
+  if (!std::isfinite(value)) return false;
+  if (std::abs(value) < format.rounds_to_zero) value = 0;
+  if (!line->empty()) line->push_back(' ');
+  fmt::format_to(std::back_inserter(*line), "{:.{}f}", value, format.decimals);
+  return true;
+}
+
+// " x y z" of a rest offset in metres, to a micrometre, as the motion lines are written.
+std::string OffsetText(const glm::vec3& offset_m) {
+  std::string text;
+  for (int axis = 0; axis < 3; ++axis) AppendValue(offset_m[axis], ValueFormat{}, &text);
+  return text;
+}
+
 // Writes the hierarchy and returns the joints in file order (a pre-order walk; equal to the
 // skeleton's order when it is depth-first, as the body model's is).
 std::vector<int> WriteHierarchy(const Skeleton& skeleton, const std::vector<std::string>& names,
@@ -59,7 +80,7 @@ std::vector<int> WriteHierarchy(const Skeleton& skeleton, const std::vector<std:
     const std::string indent(depth, '\t');
     const glm::vec3 offset_m = joint == 0 ? glm::vec3(0) : skeleton.rest_offsets_m[joint];
     fmt::format_to(out, "{}{} {}\n{}{{\n", indent, joint == 0 ? "ROOT" : "JOINT", names[joint], indent);
-    fmt::format_to(out, "{}\tOFFSET {:.6f} {:.6f} {:.6f}\n", indent, offset_m.x, offset_m.y, offset_m.z);
+    fmt::format_to(out, "{}\tOFFSET {}\n", indent, OffsetText(offset_m));
     fmt::format_to(out, "{}\t{}\n", indent, joint == 0 || animated_translations ? kRootChannels : kRotationChannels);
     order.push_back(joint);
   };
@@ -75,28 +96,12 @@ std::vector<int> WriteHierarchy(const Skeleton& skeleton, const std::vector<std:
     }
     const std::string indent(depth, '\t');
     if (children[joint].empty()) {
-      const glm::vec3 tip_m = EndSite(skeleton, joint);
-      fmt::format_to(out, "{0}\tEnd Site\n{0}\t{{\n{0}\t\tOFFSET {1:.6f} {2:.6f} {3:.6f}\n{0}\t}}\n", indent, tip_m.x,
-                     tip_m.y, tip_m.z);
+      fmt::format_to(out, "{0}\tEnd Site\n{0}\t{{\n{0}\t\tOFFSET {1}\n{0}\t}}\n", indent, OffsetText(EndSite(skeleton, joint)));
     }
     fmt::format_to(out, "{}}}\n", indent);
     stack.pop_back();
   }
   return order;
-}
-
-struct ValueFormat {
-  int decimals = 6;
-  double rounds_to_zero = 0.5e-6;  // |values| below this are written as 0, not "-0.000000"
-};
-
-// Appends " value"; false when the value is not finite.
-bool AppendValue(double value, const ValueFormat& format, std::string* line) {
-  if (!std::isfinite(value)) return false;
-  if (std::abs(value) < format.rounds_to_zero) value = 0;
-  if (!line->empty()) line->push_back(' ');
-  fmt::format_to(std::back_inserter(*line), "{:.{}f}", value, format.decimals);
-  return true;
 }
 
 }  // namespace

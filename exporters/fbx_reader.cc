@@ -258,26 +258,15 @@ Expected<std::vector<Track>> ReadTracks(const aiScene& scene, const fbx_internal
       track.path = path;
       for (unsigned k = 0; k < keys; ++k) {
         const auto& key = key_at(k);
-        const double t = key.mTime * seconds_per_tick;  // float seconds: 1e-7 s apart at an hour
-        if (!std::isfinite(t) || (k > 0 && t < track.times.back())) {
-          return MakeError(ErrorKind::kInput, fmt::format("{}: key times not increasing at key {}", where, k));
-        }
-        track.times.push_back(static_cast<float>(t));
+        // Float seconds: 1e-7 s apart at an hour. CheckTrack refuses what does not fit.
+        track.times.push_back(static_cast<float>(key.mTime * seconds_per_tick));
         if constexpr (std::is_same_v<std::decay_t<decltype(key)>, aiQuatKey>) {
-          const aiQuaternion& q = key.mValue;
-          const double norm = std::sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w);
-          if (!std::isfinite(norm) || norm < 1e-6) {
-            return MakeError(ErrorKind::kInput, fmt::format("{}: zero or non-finite rotation at key {}", where, k));
-          }
-          for (double v : {q.x, q.y, q.z, q.w}) track.values.push_back(static_cast<float>(v / norm));
+          for (double v : {key.mValue.x, key.mValue.y, key.mValue.z, key.mValue.w}) track.values.push_back(static_cast<float>(v));
         } else {
-          const aiVector3D& v = key.mValue;
-          if (!std::isfinite(v.x + v.y + v.z)) {
-            return MakeError(ErrorKind::kInput, fmt::format("{}: non-finite value at key {}", where, k));
-          }
-          for (float x : {v.x, v.y, v.z}) track.values.push_back(x);
+          for (float v : {key.mValue.x, key.mValue.y, key.mValue.z}) track.values.push_back(v);
         }
       }
+      if (Status checked = node_tree::CheckTrack(track, where); !checked) return checked;
       tracks.push_back(std::move(track));
       return {};
     };
@@ -363,9 +352,7 @@ Expected<Take> ReadScene(const aiScene& scene, const ImportOptions& options) {
   if (!file_seed) return std::unexpected(file_seed.error());
   if (file_seed->empty()) return MakeError(ErrorKind::kInput, "FBX file has no skeleton (no bones, no animated joints)");
   // Before the per-joint work, which grows with joints x depth on a hostile chain.
-  if (file_seed->size() > node_tree::kMaxJoints) {
-    return MakeError(ErrorKind::kInput, fmt::format("FBX skeleton has more than {} joints", node_tree::kMaxJoints));
-  }
+  if (Status count = node_tree::CheckJointCount(file_seed->size(), "FBX"); !count) return std::unexpected(count.error());
   Expected<glm::dmat4> ours_from_file = options.fix_up_axis ? OursFromFile(scene) : glm::dmat4(1.0);
   if (!ours_from_file) return std::unexpected(ours_from_file.error());
 

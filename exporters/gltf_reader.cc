@@ -343,27 +343,13 @@ Expected<std::vector<Track>> ReadTracks(const tinygltf::Model& model) {
       return MakeError(ErrorKind::kInput, fmt::format("{}: {} output values for {} keys", where,
                                                       values->size() / components, keys));
     }
-    for (size_t k = 0; k < keys; ++k) {
-      if (!std::isfinite((*times)[k]) || (k > 0 && (*times)[k] < (*times)[k - 1])) {
-        return MakeError(ErrorKind::kInput, fmt::format("{}: key times not increasing at key {}", where, k));
-      }
-    }
     track.times = std::move(*times);
     track.values.resize(keys * components);
     for (size_t k = 0; k < keys; ++k) {
       const size_t source = (k * per_key + (per_key == 3 ? 1 : 0)) * components;  // CUBICSPLINE: skip tangents
-      for (size_t i = 0; i < components; ++i) {
-        const float v = (*values)[source + i];
-        if (!std::isfinite(v)) return MakeError(ErrorKind::kInput, fmt::format("{}: non-finite value", where));
-        track.values[k * components + i] = v;
-      }
-      if (track.path == Path::kRotation) {
-        float* q = &track.values[k * 4];
-        const float norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
-        if (norm < 1e-6f) return MakeError(ErrorKind::kInput, fmt::format("{}: zero quaternion at key {}", where, k));
-        for (int i = 0; i < 4; ++i) q[i] /= norm;
-      }
+      std::copy_n(values->begin() + source, components, track.values.begin() + k * components);
     }
+    if (Status checked = node_tree::CheckTrack(track, where); !checked) return std::unexpected(checked.error());
     tracks.push_back(std::move(track));
   }
   return tracks;
@@ -463,6 +449,7 @@ Expected<Take> ReadGltf(std::istream& in, const ImportOptions& options) {
   Expected<std::vector<int>> seed = SeedJoints(model, *tree);
   if (!seed) return std::unexpected(seed.error());
   const std::vector<int> order = node_tree::OrderJoints(*tree, *seed);
+  if (Status count = node_tree::CheckJointCount(order.size(), "glTF"); !count) return std::unexpected(count.error());
 
   std::vector<LocalPose> rest_local(node_count);
   for (int n = 0; n < node_count; ++n) {

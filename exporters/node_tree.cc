@@ -95,6 +95,11 @@ glm::dvec4 Track::Sample(double t) const {
   return {q.x, q.y, q.z, q.w};
 }
 
+Status CheckJointCount(size_t joints, std::string_view format) {
+  if (joints <= kMaxJoints) return {};
+  return MakeError(ErrorKind::kInput, fmt::format("{} skeleton has more than {} joints", format, kMaxJoints));
+}
+
 Expected<std::vector<int>> ParentsFirst(const NodeTree& tree) {
   const int nodes = tree.Size();
   std::vector<int> depth(nodes, -1);
@@ -166,6 +171,32 @@ std::vector<std::string> JointNames(const NodeTree& tree, std::span<const int> o
   return names;
 }
 
+Status CheckTrack(Track& track, std::string_view where) {
+  const size_t components = track.Components();
+  if (track.values.size() != track.times.size() * components) {
+    return MakeError(ErrorKind::kInput, fmt::format("{}: {} values for {} keys", where,
+                                                    track.values.size() / components, track.times.size()));
+  }
+  for (size_t k = 0; k < track.times.size(); ++k) {
+    if (!std::isfinite(track.times[k]) || (k > 0 && track.times[k] < track.times[k - 1])) {
+      return MakeError(ErrorKind::kInput, fmt::format("{}: key times not increasing at key {}", where, k));
+    }
+    float* v = &track.values[k * components];
+    double norm2 = 0;
+    for (size_t i = 0; i < components; ++i) {
+      if (!std::isfinite(v[i])) return MakeError(ErrorKind::kInput, fmt::format("{}: non-finite value at key {}", where, k));
+      norm2 += static_cast<double>(v[i]) * v[i];
+    }
+    if (track.path != Path::kRotation) continue;
+    const double norm = std::sqrt(norm2);
+    if (!std::isfinite(norm) || norm < 1e-6) {
+      return MakeError(ErrorKind::kInput, fmt::format("{}: zero rotation at key {}", where, k));
+    }
+    for (size_t i = 0; i < components; ++i) v[i] = static_cast<float>(v[i] / norm);
+  }
+  return {};
+}
+
 Expected<Timing> ChooseTiming(std::span<const Track> tracks, double declared_fps) {
   Timing timing;
   std::vector<double> intervals;
@@ -202,9 +233,7 @@ Expected<Take> BuildTake(const NodeTree& tree, std::span<const int> order, std::
   Expected<std::vector<int>> parents_first = ParentsFirst(tree);
   if (!parents_first) return std::unexpected(parents_first.error());
   const int joints = static_cast<int>(order.size());
-  if (order.size() > kMaxJoints) {
-    return MakeError(ErrorKind::kInput, fmt::format("{} skeleton has more than {} joints", format, kMaxJoints));
-  }
+  if (Status count = CheckJointCount(order.size(), format); !count) return std::unexpected(count.error());
   const int frames = timing.frame_count;
   if (static_cast<size_t>(frames) * tree.Size() > kMaxSamples) {
     return MakeError(ErrorKind::kInput, fmt::format("animation too large ({} frames x {} nodes)", frames, tree.Size()));

@@ -41,6 +41,10 @@ struct NodeTree {
   int Size() const { return static_cast<int>(parent.size()); }
 };
 
+// Refuses more than kMaxJoints joints, so that readers can stop before any per-joint work. `format` names
+// the file kind in the error ("glTF", "FBX").
+Status CheckJointCount(size_t joints, std::string_view format);
+
 // Every node, parents before children (by depth); an error when the parents form a cycle.
 Expected<std::vector<int>> ParentsFirst(const NodeTree& tree);
 
@@ -81,6 +85,12 @@ struct Track {
   // The property at time t (clamped to the first and last key).
   glm::dvec4 Sample(double t) const;
 };
+
+// One check for every reader's tracks: refuses key times that are not finite or that decrease, values
+// that are not finite or do not fill the keys, and zero rotations; scales rotations to unit length (a
+// file's rotations may carry float error or an exporter's unnormalised values). `where` names the
+// channel in the error.
+Status CheckTrack(Track& track, std::string_view where);
 
 // Frame rate and frame times from the key times: fps = `declared_fps` when the file states its rate (> 0),
 // unless the keys come clearly faster (a 120 Hz capture saved in a 30 fps scene), else 1 / the median key
