@@ -39,6 +39,19 @@ fs::path Beside(const fs::path& path, const char* tag) {
                                  path.extension().string());
 }
 
+// Where a write to `path` lands: a symlink's final target (written through, as cp and editors do, so the
+// link stays a link and its target gets the new contents), else `path` itself.
+fs::path WrittenPath(const fs::path& path) {
+  std::error_code ec;
+  fs::path p = path;
+  for (int hops = 0; hops < 40 && fs::is_symlink(p, ec); ++hops) {
+    const fs::path next = fs::read_symlink(p, ec);
+    if (ec) return path;
+    p = next.is_absolute() ? next : p.parent_path() / next;
+  }
+  return p;
+}
+
 }  // namespace
 
 bool CanCreateFilesIn(const fs::path& folder) {
@@ -81,9 +94,13 @@ Status WriteAtomically(std::span<const fs::path> paths,
   // Declared before `pending`, so that signals stay held until its paths are released: a signal held back
   // during the commit must not then remove a backup kept as the only copy of an old file.
   std::optional<SignalsHeld> held;
-  std::vector<fs::path> temporaries;
+  std::vector<fs::path> targets, temporaries;
   RemovedOnSignal pending;  // a Ctrl-C from here on removes them
-  for (const fs::path& path : paths) temporaries.push_back(Beside(path, "tmp")), pending.Add(temporaries.back());
+  for (const fs::path& path : paths) {
+    targets.push_back(WrittenPath(path));
+    temporaries.push_back(Beside(targets.back(), "tmp"));
+    pending.Add(temporaries.back());
+  }
   const auto remove_all = [&](const std::vector<fs::path>& files) {
     for (const fs::path& file : files) fs::remove(file, ec);
   };
@@ -104,26 +121,28 @@ Status WriteAtomically(std::span<const fs::path> paths,
   std::vector<fs::path> backups(paths.size());
   std::vector<bool> existed(paths.size(), false);
   for (size_t i = 0; i < paths.size() && status; ++i) {
-    existed[i] = fs::exists(paths[i], ec);
+    existed[i] = fs::exists(targets[i], ec);
     if (existed[i]) {
-      backups[i] = Beside(paths[i], "old");
+      // The new file keeps the old one's permissions (a private 0600 take stays private).
+      fs::permissions(temporaries[i], fs::status(targets[i], ec).permissions(), ec);
+      backups[i] = Beside(targets[i], "old");
       pending.Add(backups[i]);
-      fs::create_hard_link(paths[i], backups[i], ec);
+      fs::create_hard_link(targets[i], backups[i], ec);
       if (ec) backups[i].clear();  // no hard links here: this one cannot be restored
     }
-    fs::rename(temporaries[i], paths[i], ec);
+    fs::rename(temporaries[i], targets[i], ec);
     if (ec) {
       status = MakeError(ErrorKind::kOutput, fmt::format("cannot write {}: {}", paths[i].string(), ec.message()));
       for (size_t k = 0; k < i; ++k) {  // undo the renames before this one
         if (!backups[k].empty()) {
-          fs::rename(backups[k], paths[k], ec);
+          fs::rename(backups[k], targets[k], ec);
           if (ec) {  // the backup is now the only copy of the old file: keep it, and say where
             status = MakeError(ErrorKind::kOutput, fmt::format("cannot write {}; the old {} is kept as {}",
                                                                paths[i].string(), paths[k].string(), backups[k].string()));
             backups[k].clear();
           }
         } else if (!existed[k]) {
-          fs::remove(paths[k], ec);
+          fs::remove(targets[k], ec);
         }  // else its old contents are gone (no hard link): the new file is better than none
       }
       remove_all(std::vector<fs::path>(temporaries.begin() + i, temporaries.end()));

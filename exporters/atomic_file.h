@@ -16,7 +16,9 @@ namespace vid2rig {
 // system without hard links an old file cannot be put back), so the set is all new or all as it was. A
 // temporary is in its target's folder (so the rename is atomic, on one file system) and ends with the same
 // extension (for writers that pick the format by it, like OpenCV's): ".NAME.PID-N.tmp.EXT". Fails without
-// calling `write` when a folder does not exist, a path is a folder, or two paths name the same file. An
+// calling `write` when a folder does not exist, a path is a folder, or two paths name the same file. A path
+// that is a symlink is written through to its target (the link stays), and a replaced file keeps its
+// permissions. An
 // exception from `write` removes the temporaries and propagates. So does a signal (Ctrl-C), once
 // RemoveTemporariesOnSignal (signal_cleanup.h) is on.
 Status WriteAtomically(std::span<const std::filesystem::path> paths,

@@ -56,6 +56,37 @@ TEST(WriteAtomically, ReplacesTheFileOnlyWhenTheWriterSucceeds) {
   EXPECT_EQ(seen.extension(), ".mp4");
 }
 
+TEST(WriteAtomically, ASymlinkIsWrittenThroughAndPermissionsAreKept) {
+  testing::ScratchFolder folder;
+  fs::create_directory(folder / "takes");
+  const fs::path target = folder / "takes" / "take_003.bvh", link = folder / "latest.bvh";
+  ASSERT_TRUE(WriteText(target, "old"));
+  fs::permissions(target, fs::perms::owner_read | fs::perms::owner_write);  // 0600: a private take
+  fs::create_symlink(fs::path("takes") / "take_003.bvh", link);  // relative, as `ln -s` makes them
+  ASSERT_TRUE(WriteAtomically(link, [](const fs::path& temporary) { return WriteText(temporary, "new"); }));
+  EXPECT_TRUE(fs::is_symlink(link));
+  EXPECT_EQ(testing::ReadText(target), "new");
+  EXPECT_EQ(fs::status(target).permissions(), fs::perms::owner_read | fs::perms::owner_write);
+  EXPECT_EQ(FilesIn(folder / "takes"), 1u);
+  EXPECT_EQ(FilesIn(folder.path()), 2u);
+
+  // A link to a file not there yet (dangling) makes that file.
+  const fs::path dangling = folder / "next.bvh";
+  fs::create_symlink(fs::path("takes") / "take_004.bvh", dangling);
+  ASSERT_TRUE(WriteAtomically(dangling, [](const fs::path& temporary) { return WriteText(temporary, "next"); }));
+  EXPECT_TRUE(fs::is_symlink(dangling));
+  EXPECT_EQ(testing::ReadText(folder / "takes" / "take_004.bvh"), "next");
+
+  // A group-writable file stays so.
+  const fs::path shared = folder / "shared.bvh";
+  ASSERT_TRUE(WriteText(shared, "old"));
+  const fs::perms group_rw = fs::perms::owner_read | fs::perms::owner_write | fs::perms::group_read |
+                             fs::perms::group_write | fs::perms::others_read;
+  fs::permissions(shared, group_rw);
+  ASSERT_TRUE(WriteAtomically(shared, [](const fs::path& temporary) { return WriteText(temporary, "new"); }));
+  EXPECT_EQ(fs::status(shared).permissions(), group_rw);
+}
+
 TEST(WriteAtomically, AMissingFolderOrAFolderInTheWayFailsWithoutWriting) {
   testing::ScratchFolder folder;
   bool called = false;

@@ -24,7 +24,8 @@ Status WriteBvh(const Take& take, const ExportOptions& options, std::ostream& ou
 Expected<Take> ReadBvh(std::istream& in, const ImportOptions& options);
 
 // Structural check, one human-readable line per defect (empty = clean): channel counts and values per
-// frame line, frame count vs "Frames:", positive Frame Time, finite values, balanced braces.
-std::vector<std::string> ValidateBvh(std::istream& in);
+// frame line, frame count vs "Frames:", positive Frame Time, finite values, balanced braces. The options
+// are not used (the format table's form).
+std::vector<std::string> ValidateBvh(std::istream& in, const ImportOptions& options = {});
 
 }  // namespace vid2rig

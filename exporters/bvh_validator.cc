@@ -188,12 +188,14 @@ void CheckFrames(Lexer& lexer, long long declared_frames, long long channel_coun
   }
   if (declared_frames >= 0 && frame != declared_frames) {
     defects->Add(fmt::format("'Frames: {}' but {} frame lines", declared_frames, frame));
+  } else if (frame == 0) {
+    defects->Add("no frames: a BVH without motion plays nothing and converts to nothing");
   }
 }
 
 }  // namespace
 
-std::vector<std::string> ValidateBvh(std::istream& in) {
+std::vector<std::string> ValidateBvh(std::istream& in, const ImportOptions&) {
   Defects defects;
   const std::string text = bvh_internal::ReadAll(in);
   Lexer lexer(text);

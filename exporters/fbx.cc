@@ -3,6 +3,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <vector>
 #include <sstream>
 
 #include <fmt/format.h>
@@ -80,9 +81,15 @@ Status WriteFbx(const Take& take, const ExportOptions& options, std::ostream& ou
     return MakeError(ErrorKind::kOutput, fmt::format("FBX export: Blender failed (exit {}){}", *exit_code,
                                                      why.empty() ? std::string(" and printed nothing") : ": " + why));
   }
+  // Copied in chunks with every write checked: `out << in.rdbuf()` sets no error when the disk fills part
+  // way through, and a cut FBX would replace the old file.
   std::ifstream in(fbx, std::ios::binary);
-  out << in.rdbuf();
-  if (!out) return MakeError(ErrorKind::kOutput, "FBX export: write failed");
+  std::vector<char> chunk(1 << 16);
+  while (in.read(chunk.data(), static_cast<std::streamsize>(chunk.size())) || in.gcount() > 0) {
+    out.write(chunk.data(), in.gcount());
+    if (!out) return MakeError(ErrorKind::kOutput, "FBX export: write failed (disk full or I/O error)");
+  }
+  if (in.bad() || !in.eof()) return MakeError(ErrorKind::kOutput, "FBX export: cannot read back Blender's FBX");
   return {};
 }
 

@@ -37,5 +37,7 @@ Expected<Take> ReadFbx(std::istream& in, const ImportOptions& options);
 // skeleton and an animation, every bone and channel names a node, skin weights are finite and each
 // vertex's sum to 1, key times increase, and the take it reads is valid.
 std::vector<std::string> ValidateFbx(std::span<const uint8_t> bytes);
+// The same for a stream (the format table's form; the options are not used: an FBX embeds what it needs).
+std::vector<std::string> ValidateFbx(std::istream& in, const ImportOptions& options);
 
 }  // namespace vid2rig

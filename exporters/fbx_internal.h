@@ -12,6 +12,8 @@
 #include <assimp/Importer.hpp>
 #include <assimp/scene.h>
 
+#include "exporters/export_options.h"
+#include "skeleton/animation.h"
 #include "skeleton/status.h"
 
 namespace vid2rig::fbx_internal {
@@ -52,5 +54,9 @@ FlatNodes Flatten(const aiScene& scene);
 // a helper Null inside, a prop nor a camera becomes one. Errors for a bone or channel name that several
 // nodes share.
 Expected<std::vector<int>> SeedJoints(const aiScene& scene, const FlatNodes& flat);
+
+// The take of a loaded scene (ReadFbx after loading; ValidateFbx runs it on the scene it checked, so that
+// what the reader refuses is a defect). Run it on the large stack, as Assimp's own calls.
+Expected<Take> TakeFromScene(const aiScene& scene, const ImportOptions& options);
 
 }  // namespace vid2rig::fbx_internal

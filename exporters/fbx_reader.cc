@@ -17,6 +17,7 @@
 #include "exporters/fbx.h"
 #include "exporters/fbx_internal.h"
 #include "exporters/node_tree_internal.h"
+#include "exporters/stream_internal.h"
 
 namespace vid2rig {
 namespace fbx_internal {
@@ -346,7 +347,9 @@ double DeclaredFps(const aiScene& scene) {
   return fps >= 0.01 && fps <= 1000 ? node_tree::SnapNtsc(fps) : 0;  // Assimp's 29.9700262 is 30000/1001
 }
 
-Expected<Take> ReadScene(const aiScene& scene, const ImportOptions& options) {
+}  // namespace
+
+Expected<Take> fbx_internal::TakeFromScene(const aiScene& scene, const ImportOptions& options) {
   const fbx_internal::FlatNodes flat = fbx_internal::Flatten(scene);
   Expected<std::vector<int>> file_seed = fbx_internal::SeedJoints(scene, flat);
   if (!file_seed) return std::unexpected(file_seed.error());
@@ -378,7 +381,8 @@ Expected<Take> ReadScene(const aiScene& scene, const ImportOptions& options) {
   if (!bind_local) return std::unexpected(bind_local.error());
   std::vector<int> seed;
   for (int n : *file_seed) seed.push_back(n + 1);
-  const std::vector<int> order = node_tree::OrderJoints(tree, seed);
+  Expected<std::vector<int>> order = node_tree::OrderJoints(tree, seed);
+  if (!order) return std::unexpected(order.error());
 
   Expected<std::vector<Track>> tracks = ReadTracks(scene, flat, 1);
   if (!tracks) return std::unexpected(tracks.error());
@@ -386,19 +390,17 @@ Expected<Take> ReadScene(const aiScene& scene, const ImportOptions& options) {
   if (!timing) return std::unexpected(timing.error());
   const double metres_per_unit =
       options.metres_per_unit > 0 ? options.metres_per_unit : 0.01 * CentimetresPerUnit(scene);
-  return node_tree::BuildTake(tree, order, rest_local, *tracks, *timing, metres_per_unit, "FBX", *bind_local);
+  return node_tree::BuildTake(tree, *order, rest_local, *tracks, *timing, metres_per_unit, "FBX", *bind_local);
 }
-
-}  // namespace
 
 Expected<Take> ReadFbx(std::istream& in, const ImportOptions& options) {
   if (!options.Check()) return MakeError(ErrorKind::kUsage, "bad import options");
-  const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) return MakeError(ErrorKind::kInput, "could not read the FBX stream");
+  Expected<std::vector<uint8_t>> bytes = ReadStream(in, "FBX");
+  if (!bytes) return std::unexpected(bytes.error());
   Expected<Take> take = MakeError(ErrorKind::kInput, "FBX file not read");
   const Status status = fbx_internal::OnLargeStack([&]() -> Status {
-    Expected<fbx_internal::LoadedScene> loaded = fbx_internal::LoadScene(bytes);
-    take = loaded ? ReadScene(*loaded->scene, options) : Expected<Take>(std::unexpected(loaded.error()));
+    Expected<fbx_internal::LoadedScene> loaded = fbx_internal::LoadScene(*bytes);
+    take = loaded ? fbx_internal::TakeFromScene(*loaded->scene, options) : Expected<Take>(std::unexpected(loaded.error()));
     return {};  // the scene is freed here too, on the large stack
   });
   if (!status) return std::unexpected(status.error());

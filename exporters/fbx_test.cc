@@ -456,6 +456,46 @@ TEST(Fbx, MissingBlenderIsAClearOutputError) {
   EXPECT_TRUE(out.str().empty());
 }
 
+// An output stream that takes `limit` bytes and then fails, as a file on a disk that fills up.
+class FullDisk : public std::streambuf {
+ public:
+  explicit FullDisk(size_t limit) : limit_(limit) {}
+  size_t written() const { return written_; }
+
+ protected:
+  int_type overflow(int_type c) override {
+    if (traits_type::eq_int_type(c, traits_type::eof())) return traits_type::not_eof(c);
+    if (written_ >= limit_) return traits_type::eof();
+    ++written_;
+    return c;
+  }
+  std::streamsize xsputn(const char*, std::streamsize n) override {
+    const auto taken = static_cast<std::streamsize>(std::min<size_t>(n, limit_ - written_));
+    written_ += taken;
+    return taken;
+  }
+
+ private:
+  size_t limit_, written_ = 0;
+};
+
+TEST(Fbx, ADiskThatFillsUpIsAnErrorNotACutFile) {
+  // A stand-in Blender that writes a 300 kB "FBX" to its last argument; the stream takes 100 kB of it.
+  testing::ScratchFolder folder;
+  const fs::path blender = folder / "blender";
+  testing::WriteText(blender, "#!/bin/sh\nfor a; do last=$a; done\nhead -c 300000 /dev/zero > \"$last\"\n");
+  fs::permissions(blender, fs::perms::owner_all);
+  ExportOptions options;
+  options.blender_path = blender.string();
+  FullDisk disk(100'000);
+  std::ostream out(&disk);
+  const Status status = WriteFbx(testing::SmoothRandomBodyTake(3, 0.2, 1), options, out);
+  ASSERT_FALSE(status) << "a cut FBX was reported as written";
+  EXPECT_NE(status.error().message.find("disk full"), std::string::npos) << status.error().message;
+  EXPECT_EQ(status.error().kind, ErrorKind::kOutput);
+  EXPECT_EQ(disk.written(), 100'000u);
+}
+
 TEST(Fbx, BlenderThatFailsIsReported) {
   // /bin/false stands in for a Blender that crashes: the error says so and nothing is written.
   ExportOptions options;

@@ -1,12 +1,12 @@
 // FBX validator: what Assimp's scene shows of the rig, then the take the reader makes of it.
 #include <cmath>
-#include <sstream>
 #include <string>
 
 #include <fmt/format.h>
 
 #include "exporters/fbx.h"
 #include "exporters/fbx_internal.h"
+#include "exporters/stream_internal.h"
 
 namespace vid2rig {
 namespace {
@@ -72,15 +72,21 @@ std::vector<std::string> ValidateFbx(std::span<const uint8_t> bytes) {
     if (seed && seed->empty()) defects.push_back("no skeleton (no bones, no animated joints)");
     CheckSkins(scene, flat, &defects);
     CheckAnimations(scene, flat, &defects);
+    if (defects.empty()) {
+      // Key times, quaternions, transforms, axes and the take itself: what the reader refuses is a defect.
+      if (Expected<Take> take = fbx_internal::TakeFromScene(scene, ImportOptions{}); !take) {
+        defects.push_back(take.error().message);
+      }
+    }
     return {};
   });
   if (!status) defects.push_back(status.error().message);
-  if (defects.empty()) {
-    // Key times, quaternions, transforms, axes and the take itself: what the reader refuses is a defect.
-    std::istringstream in(std::string(bytes.begin(), bytes.end()));
-    if (Expected<Take> take = ReadFbx(in, ImportOptions{}); !take) defects.push_back(take.error().message);
-  }
   return defects;
+}
+
+std::vector<std::string> ValidateFbx(std::istream& in, const ImportOptions&) {
+  Expected<std::vector<uint8_t>> bytes = ReadStream(in, "FBX");
+  return bytes ? ValidateFbx(*bytes) : std::vector<std::string>{bytes.error().message};
 }
 
 }  // namespace vid2rig

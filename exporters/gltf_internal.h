@@ -9,6 +9,8 @@
 
 #include <tiny_gltf.h>
 
+#include "exporters/export_options.h"
+#include "skeleton/animation.h"
 #include "skeleton/status.h"
 
 namespace vid2rig::gltf_internal {
@@ -33,5 +35,9 @@ Expected<std::vector<float>> ReadFloats(const tinygltf::Model& model, int index,
 
 // Integer components (indices, JOINTS_n) as unsigned values; floats are truncated.
 Expected<std::vector<uint32_t>> ReadUints(const tinygltf::Model& model, int index, int expected_components = 0);
+
+// The take of a parsed model (ReadGltf after parsing; ValidateGltf runs it, so that what the reader
+// refuses is a defect).
+Expected<Take> TakeFromModel(const tinygltf::Model& model, const ImportOptions& options);
 
 }  // namespace vid2rig::gltf_internal

@@ -16,6 +16,7 @@
 #include "exporters/gltf.h"
 #include "exporters/gltf_internal.h"
 #include "exporters/node_tree_internal.h"
+#include "exporters/stream_internal.h"
 
 namespace vid2rig {
 namespace gltf_internal {
@@ -199,6 +200,17 @@ Expected<std::vector<double>> ReadComponents(const tinygltf::Model& model, int i
   return values;
 }
 
+// tinygltf's message on one line, cut short: a JSON parser's error quotes the text around the fault, which
+// in a .gltf can be a whole base64 buffer.
+std::string OneShortLine(std::string text) {
+  constexpr size_t kMaxChars = 200;
+  if (text.empty()) text = "tinygltf could not parse it";
+  std::replace(text.begin(), text.end(), '\n', ' ');
+  while (!text.empty() && text.back() == ' ') text.pop_back();
+  if (text.size() > kMaxChars) text = text.substr(0, kMaxChars) + "...";
+  return text;
+}
+
 }  // namespace
 
 Expected<tinygltf::Model> LoadModel(std::span<const uint8_t> bytes, const std::string& base_directory) {
@@ -215,14 +227,9 @@ Expected<tinygltf::Model> LoadModel(std::span<const uint8_t> bytes, const std::s
                     : loader.LoadASCIIFromString(&model, &error, &warning, reinterpret_cast<const char*>(bytes.data()),
                                                  length, base_directory);
   } catch (const std::exception& e) {
-    return MakeError(ErrorKind::kInput, fmt::format("not a readable glTF file: {}", e.what()));
+    error = e.what();
   }
-  if (!loaded) {
-    std::string line = error.empty() ? std::string("tinygltf could not parse it") : error;
-    std::replace(line.begin(), line.end(), '\n', ' ');
-    while (!line.empty() && line.back() == ' ') line.pop_back();
-    return MakeError(ErrorKind::kInput, "not a readable glTF file: " + line);
-  }
+  if (!loaded) return MakeError(ErrorKind::kInput, "not a readable glTF file: " + OneShortLine(error));
   return model;
 }
 
@@ -346,8 +353,13 @@ Expected<std::vector<Track>> ReadTracks(const tinygltf::Model& model) {
     track.times = std::move(*times);
     track.values.resize(keys * components);
     for (size_t k = 0; k < keys; ++k) {
-      const size_t source = (k * per_key + (per_key == 3 ? 1 : 0)) * components;  // CUBICSPLINE: skip tangents
-      std::copy_n(values->begin() + source, components, track.values.begin() + k * components);
+      // CUBICSPLINE keys are in-tangent, value, out-tangent.
+      const auto key = values->begin() + k * per_key * components;
+      std::copy_n(key + (per_key == 3 ? components : 0), components, track.values.begin() + k * components);
+      if (per_key == 3) {
+        track.tangents.insert(track.tangents.end(), key, key + components);
+        track.tangents.insert(track.tangents.end(), key + 2 * components, key + 3 * components);
+      }
     }
     if (Status checked = node_tree::CheckTrack(track, where); !checked) return std::unexpected(checked.error());
     tracks.push_back(std::move(track));
@@ -436,11 +448,14 @@ Expected<std::vector<int>> SeedJoints(const tinygltf::Model& model, const node_t
 
 Expected<Take> ReadGltf(std::istream& in, const ImportOptions& options) {
   if (!options.Check()) return MakeError(ErrorKind::kUsage, "bad import options");
-  const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) return MakeError(ErrorKind::kInput, "could not read the glTF stream");
-  Expected<tinygltf::Model> loaded = gltf_internal::LoadModel(bytes, options.base_directory);
+  Expected<std::vector<uint8_t>> bytes = ReadStream(in, "glTF");
+  if (!bytes) return std::unexpected(bytes.error());
+  Expected<tinygltf::Model> loaded = gltf_internal::LoadModel(*bytes, options.base_directory);
   if (!loaded) return std::unexpected(loaded.error());
-  const tinygltf::Model& model = *loaded;
+  return gltf_internal::TakeFromModel(*loaded, options);
+}
+
+Expected<Take> gltf_internal::TakeFromModel(const tinygltf::Model& model, const ImportOptions& options) {
   const int node_count = static_cast<int>(model.nodes.size());
   if (node_count == 0) return MakeError(ErrorKind::kInput, "glTF file has no nodes");
 
@@ -448,8 +463,9 @@ Expected<Take> ReadGltf(std::istream& in, const ImportOptions& options) {
   if (!tree) return std::unexpected(tree.error());
   Expected<std::vector<int>> seed = SeedJoints(model, *tree);
   if (!seed) return std::unexpected(seed.error());
-  const std::vector<int> order = node_tree::OrderJoints(*tree, *seed);
-  if (Status count = node_tree::CheckJointCount(order.size(), "glTF"); !count) return std::unexpected(count.error());
+  Expected<std::vector<int>> order = node_tree::OrderJoints(*tree, *seed);
+  if (!order) return std::unexpected(order.error());
+  if (Status count = node_tree::CheckJointCount(order->size(), "glTF"); !count) return std::unexpected(count.error());
 
   std::vector<LocalPose> rest_local(node_count);
   for (int n = 0; n < node_count; ++n) {
@@ -463,7 +479,7 @@ Expected<Take> ReadGltf(std::istream& in, const ImportOptions& options) {
   if (!timing) return std::unexpected(timing.error());
   // glTF is metres by definition; an explicit unit overrides it.
   const double metres_per_unit = options.metres_per_unit > 0 ? options.metres_per_unit : 1.0;
-  return node_tree::BuildTake(*tree, order, rest_local, *tracks, *timing, metres_per_unit, "glTF");
+  return node_tree::BuildTake(*tree, *order, rest_local, *tracks, *timing, metres_per_unit, "glTF");
 }
 
 }  // namespace vid2rig

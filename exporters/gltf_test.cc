@@ -256,6 +256,58 @@ TEST(Gltf, RoundTripAtAnNtscRate) {
   ExpectSamePositions(take, *back, 1e-4);
 }
 
+TEST(Gltf, ACubicSplineSamplerIsReadAlongItsCurve) {
+  // Our GLB at 30 fps with the root's translation replaced by one CUBICSPLINE segment over its second:
+  // y(t) = 1 + t^3, so keys y = 1 and 2, out-tangent 0 at the first and in-tangent 3 at the second. The
+  // first key's in-tangent and the last's out-tangent lie outside the segment: junk, which must not count.
+  tinygltf::Model model = ParseModel(Written(BodyTake(31), true));
+  tinygltf::Animation& animation = model.animations[0];
+  const auto channel = std::find_if(animation.channels.begin(), animation.channels.end(),
+                                    [](const tinygltf::AnimationChannel& c) { return c.target_path == "translation"; });
+  ASSERT_NE(channel, animation.channels.end());
+  const std::vector<float> times = {0, 1};
+  const std::vector<float> keys = {0, 1000, 0, 0, 1, 0, 0, 0, 0,     // in-tangent (junk), value, out-tangent
+                                   0, 3, 0, 0, 2, 0, 0, -1000, 0};  // in-tangent, value, out-tangent (junk)
+  tinygltf::Buffer buffer;
+  buffer.data.resize(4 * (times.size() + keys.size()));
+  std::memcpy(buffer.data.data(), times.data(), 4 * times.size());
+  std::memcpy(buffer.data.data() + 4 * times.size(), keys.data(), 4 * keys.size());
+  model.buffers.push_back(buffer);
+  const int buffer_index = static_cast<int>(model.buffers.size()) - 1;
+  const auto add_accessor = [&](size_t offset_floats, size_t count, int type, std::vector<double> min,
+                                std::vector<double> max) {
+    tinygltf::BufferView view;
+    view.buffer = buffer_index;
+    view.byteOffset = 4 * offset_floats;
+    view.byteLength = 4 * count * (type == TINYGLTF_TYPE_SCALAR ? 1 : 3);
+    model.bufferViews.push_back(view);
+    tinygltf::Accessor accessor;
+    accessor.bufferView = static_cast<int>(model.bufferViews.size()) - 1;
+    accessor.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+    accessor.count = count;
+    accessor.type = type;
+    accessor.minValues = std::move(min);
+    accessor.maxValues = std::move(max);
+    model.accessors.push_back(accessor);
+    return static_cast<int>(model.accessors.size()) - 1;
+  };
+  tinygltf::AnimationSampler& sampler = animation.samplers[channel->sampler];
+  sampler.input = add_accessor(0, 2, TINYGLTF_TYPE_SCALAR, {0}, {1});
+  sampler.output = add_accessor(2, 6, TINYGLTF_TYPE_VEC3, {}, {});
+  sampler.interpolation = "CUBICSPLINE";
+  const int root_node = channel->target_node;
+  ASSERT_TRUE(model.nodes[root_node].rotation.empty() || model.nodes[root_node].rotation[3] == 1.0);
+
+  Expected<Take> back = ReadBack(SerializeGlb(model));
+  ASSERT_TRUE(back) << back.error().message;
+  ASSERT_EQ(back->animation.frame_count, 31);
+  ASSERT_EQ(back->skeleton.parents[0], -1);
+  for (int f = 0; f <= 30; f += 5) {
+    const double t = f / 30.0;
+    EXPECT_NEAR(back->animation.root_translations_m[f].y, 1 + t * t * t, 1e-4) << f;
+  }
+}
+
 TEST(Gltf, MoreThan255JointsUseUnsignedShortJoints) {
   Take take;
   Skeleton& s = take.skeleton;
@@ -445,6 +497,31 @@ TEST_F(BrokenGlb, DenormalisedQuaternion) {
   const std::vector<std::string> defects = Defects();
   EXPECT_TRUE(Has(defects, "animation 0 sampler 3: rotation at key 7 is not a unit quaternion"))
       << ::testing::PrintToString(defects);
+}
+
+TEST_F(BrokenGlb, ANodeCycleThatTheReaderRefuses) {
+  // The skin's last joint lists the top of the skin's tree as its child: every structural check passes,
+  // the reader's tree does not.
+  std::vector<int> parent(model_.nodes.size(), -1);
+  for (size_t n = 0; n < model_.nodes.size(); ++n) {
+    for (int c : model_.nodes[n].children) parent[c] = static_cast<int>(n);
+  }
+  int top = model_.skins[0].joints[0];
+  while (parent[top] >= 0) top = parent[top];
+  model_.nodes[model_.skins[0].joints.back()].children.push_back(top);
+  const std::vector<std::string> defects = Defects();
+  EXPECT_TRUE(Has(defects, "the node hierarchy has a cycle")) << ::testing::PrintToString(defects);
+}
+
+TEST_F(BrokenGlb, KeyTimeBoundsThatAreNotTheKeys) {
+  tinygltf::Accessor& times = model_.accessors[model_.animations[0].samplers[0].input];
+  ASSERT_EQ(times.maxValues.size(), 1u);
+  const double real_max = times.maxValues[0];
+  times.maxValues[0] = 99;
+  EXPECT_TRUE(Has(Defects(), fmt::format("declares min/max 0/99, its keys span 0/{:g}", real_max)))
+      << ::testing::PrintToString(Defects());
+  times.maxValues[0] = real_max + 1e-7;  // a tool's rounding is not a defect
+  EXPECT_TRUE(Defects().empty()) << ::testing::PrintToString(Defects());
 }
 
 TEST_F(BrokenGlb, TooFewInverseBindMatrices) {

@@ -1,4 +1,5 @@
 // glTF structural checker: the defects that make importers fail or animate wrongly, one line each.
+#include <algorithm>
 #include <cmath>
 #include <set>
 #include <string>
@@ -7,6 +8,7 @@
 
 #include "exporters/gltf.h"
 #include "exporters/gltf_internal.h"
+#include "exporters/stream_internal.h"
 
 namespace vid2rig {
 namespace {
@@ -86,6 +88,18 @@ void CheckAnimations(const tinygltf::Model& model, const std::vector<bool>& read
         defects->push_back(fmt::format("{}: key time accessor {} has no min/max", where, sampler.input));
       }
       const Expected<std::vector<float>> times = ReadFloats(model, sampler.input, 1);
+      if (times && first_reader && !times->empty() && input.minValues.size() == 1 && input.maxValues.size() == 1) {
+        // The spec requires the bounds to be the keys' own: players use them for the clip's length. Within
+        // a few float steps, for tools that print 6 digits.
+        const auto [low, high] = std::minmax_element(times->begin(), times->end());
+        const auto off = [](double declared, float actual) {
+          return !(std::abs(declared - actual) <= 1e-5 * std::max(1.0, std::abs(static_cast<double>(actual))));
+        };
+        if (off(input.minValues[0], *low) || off(input.maxValues[0], *high)) {
+          defects->push_back(fmt::format("{}: key time accessor {} declares min/max {:g}/{:g}, its keys span {:g}/{:g}",
+                                         where, sampler.input, input.minValues[0], input.maxValues[0], *low, *high));
+        }
+      }
       if (times && first_reader) {
         for (size_t k = 0; k < times->size(); ++k) {
           if (!std::isfinite((*times)[k]) || (*times)[k] < 0) {
@@ -218,8 +232,8 @@ void CheckSkinnedMeshes(const tinygltf::Model& model, const std::vector<bool>& r
 
 }  // namespace
 
-std::vector<std::string> ValidateGltf(std::span<const uint8_t> bytes) {
-  Expected<tinygltf::Model> model = gltf_internal::LoadModel(bytes, /*base_directory=*/"");
+std::vector<std::string> ValidateGltf(std::span<const uint8_t> bytes, const std::string& base_directory) {
+  Expected<tinygltf::Model> model = gltf_internal::LoadModel(bytes, base_directory);
   if (!model) return {model.error().message};
   std::vector<std::string> defects;
   CheckBufferViews(*model, &defects);
@@ -227,7 +241,19 @@ std::vector<std::string> ValidateGltf(std::span<const uint8_t> bytes) {
   CheckAnimations(*model, readable, &defects);
   CheckSkins(*model, readable, &defects);
   CheckSkinnedMeshes(*model, readable, &defects);
+  if (defects.empty()) {
+    // The node tree (children that exist, no cycle), transforms, tracks and the take itself: what the
+    // reader refuses is a defect.
+    if (Expected<Take> take = gltf_internal::TakeFromModel(*model, ImportOptions{}); !take) {
+      defects.push_back(take.error().message);
+    }
+  }
   return defects;
+}
+
+std::vector<std::string> ValidateGltf(std::istream& in, const ImportOptions& options) {
+  Expected<std::vector<uint8_t>> bytes = ReadStream(in, "glTF");
+  return bytes ? ValidateGltf(*bytes, options.base_directory) : std::vector<std::string>{bytes.error().message};
 }
 
 }  // namespace vid2rig

@@ -141,16 +141,13 @@ json ParseAndCheck(std::istream& in, std::vector<std::string>* defects) {
 
 }  // namespace
 
-std::vector<std::string> ValidateJointsJson(std::istream& in) {
-  std::vector<std::string> defects;
-  ParseAndCheck(in, &defects);
-  return defects;
-}
 
-Expected<Take> ReadJointsJson(std::istream& in, const ImportOptions& /*options*/) {
-  std::vector<std::string> defects;
-  const json doc = ParseAndCheck(in, &defects);
-  if (!defects.empty()) return MakeError(ErrorKind::kInput, "joints file: " + defects.front());
+
+namespace {
+
+// The take of a document ParseAndCheck passed: the contract's 16 names in order, and a body the solver
+// can fit.
+Expected<Take> TakeFromDocument(const json& doc) {
   const json& names = doc["joints"];
   if (names.size() != body::kJointCount) {
     return MakeError(ErrorKind::kInput, "joints file: only the 16-joint body model can be converted back to a rig");
@@ -194,6 +191,25 @@ Expected<Take> ReadJointsJson(std::istream& in, const ImportOptions& /*options*/
   // A take a reader accepts must be one every writer can write.
   if (auto status = take.Validate(); !status) return std::unexpected(status.error());
   return take;
+}
+
+}  // namespace
+
+Expected<Take> ReadJointsJson(std::istream& in, const ImportOptions& /*options*/) {
+  std::vector<std::string> defects;
+  const json doc = ParseAndCheck(in, &defects);
+  if (!defects.empty()) return MakeError(ErrorKind::kInput, "joints file: " + defects.front());
+  return TakeFromDocument(doc);
+}
+
+std::vector<std::string> ValidateJointsJson(std::istream& in, const ImportOptions&) {
+  std::vector<std::string> defects;
+  const json doc = ParseAndCheck(in, &defects);
+  if (defects.empty()) {
+    // The contract's joint names and order, and a body the reader can fit: what it refuses is a defect.
+    if (Expected<Take> take = TakeFromDocument(doc); !take) defects.push_back(take.error().message);
+  }
+  return defects;
 }
 
 }  // namespace vid2rig

@@ -22,7 +22,8 @@ Status WriteJointsJson(const Take& take, const ExportOptions& options, std::ostr
 // positions-to-rotations solver on a T-pose skeleton with the median bone lengths.
 Expected<Take> ReadJointsJson(std::istream& in, const ImportOptions& options);
 
-// Structural check of a joints file, one line per defect (empty = clean).
-std::vector<std::string> ValidateJointsJson(std::istream& in);
+// Structural check of a joints file, one line per defect (empty = clean). The options are not used (the
+// format table's form).
+std::vector<std::string> ValidateJointsJson(std::istream& in, const ImportOptions& options = {});
 
 }  // namespace vid2rig

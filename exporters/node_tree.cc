@@ -90,6 +90,23 @@ glm::dvec4 Track::Sample(double t) const {
   if (a < kKeySnap) a = 0;
   if (a > 1 - kKeySnap) a = 1;
   const glm::dvec4 v0 = Value(previous), v1 = Value(next);
+  if (interpolation == Interpolation::kCubic) {
+    // Hermite basis; the tangents are per second, so they scale by the key interval.
+    const size_t n = Components();
+    glm::dvec4 out_tangent(0), in_tangent(0);
+    for (size_t i = 0; i < n; ++i) {
+      out_tangent[i] = tangents[(2 * previous + 1) * n + i];
+      in_tangent[i] = tangents[2 * next * n + i];
+    }
+    const double a2 = a * a, a3 = a2 * a;
+    glm::dvec4 v = (2 * a3 - 3 * a2 + 1) * v0 + (a3 - 2 * a2 + a) * span * out_tangent + (-2 * a3 + 3 * a2) * v1 +
+                   (a3 - a2) * span * in_tangent;
+    if (path == Path::kRotation) {
+      const double norm = glm::length(v);
+      v = norm > 1e-9 ? v / norm : (a < 0.5 ? v0 : v1);
+    }
+    return v;
+  }
   if (path != Path::kRotation) return glm::mix(v0, v1, a);
   const glm::dquat q = glm::slerp(glm::dquat(v0.w, v0.x, v0.y, v0.z), glm::dquat(v1.w, v1.x, v1.y, v1.z), a);
   return {q.x, q.y, q.z, q.w};
@@ -101,14 +118,23 @@ Status CheckJointCount(size_t joints, std::string_view format) {
 }
 
 Expected<std::vector<int>> ParentsFirst(const NodeTree& tree) {
+  // Each node's depth, memoised: a walk up stops at the first node already known, so a deep chain costs
+  // O(nodes), not the sum of its depths (a hostile file of a million nested nodes is a few MB).
   const int nodes = tree.Size();
-  std::vector<int> depth(nodes, -1);
+  constexpr int kUnknown = -1, kOnPath = -2;
+  std::vector<int> depth(nodes, kUnknown);
+  std::vector<int> path;
   for (int n = 0; n < nodes; ++n) {
-    int steps = 0;
-    for (int a = tree.parent[n]; a >= 0; a = tree.parent[a]) {
-      if (++steps > nodes) return MakeError(ErrorKind::kInput, "the node hierarchy has a cycle");
+    path.clear();
+    int a = n;
+    while (a >= 0 && depth[a] == kUnknown) {
+      depth[a] = kOnPath;
+      path.push_back(a);
+      a = tree.parent[a];
     }
-    depth[n] = steps;
+    if (a >= 0 && depth[a] == kOnPath) return MakeError(ErrorKind::kInput, "the node hierarchy has a cycle");
+    int d = a < 0 ? -1 : depth[a];
+    for (auto it = path.rbegin(); it != path.rend(); ++it) depth[*it] = ++d;
   }
   std::vector<int> order(nodes);
   for (int n = 0; n < nodes; ++n) order[n] = n;
@@ -116,43 +142,51 @@ Expected<std::vector<int>> ParentsFirst(const NodeTree& tree) {
   return order;
 }
 
-std::vector<int> OrderJoints(const NodeTree& tree, std::span<const int> seed) {
-  auto path_to_top = [&](int n) {
-    std::vector<int> path;
-    for (int a = n; a >= 0; a = tree.parent[a]) path.push_back(a);
-    std::reverse(path.begin(), path.end());  // top first
-    return path;
-  };
-  // Common root per tree: the longest shared prefix of the joints' paths from the tree's top.
-  std::vector<std::vector<int>> tree_prefix;  // one per tree, in first-seen order
-  std::vector<bool> selected(tree.Size(), false);
+Expected<std::vector<int>> OrderJoints(const NodeTree& tree, std::span<const int> seed) {
+  Expected<std::vector<int>> parents_first = ParentsFirst(tree);
+  if (!parents_first) return std::unexpected(parents_first.error());
+  const int nodes = tree.Size();
+  // Each node's tree (its top node), and how many seeds lie at or below it, in two linear passes.
+  std::vector<int> top(nodes), seeds_below(nodes, 0);
+  for (int n : *parents_first) top[n] = tree.parent[n] < 0 ? n : top[tree.parent[n]];
+  std::vector<bool> is_seed(nodes, false);
+  for (int joint : seed) is_seed[joint] = true;
+  for (int n = 0; n < nodes; ++n) seeds_below[n] = is_seed[n] ? 1 : 0;
+  for (auto it = parents_first->rbegin(); it != parents_first->rend(); ++it) {
+    if (tree.parent[*it] >= 0) seeds_below[tree.parent[*it]] += seeds_below[*it];
+  }
+  // The trees in the order their first seed comes; each one's common root is the deepest node that has all
+  // of its seeds below it: down from the top while one child holds them all and the node is no seed.
+  std::vector<int> roots;
+  std::vector<bool> tree_seen(nodes, false);
   for (int joint : seed) {
-    const std::vector<int> path = path_to_top(joint);
-    auto top = std::find_if(tree_prefix.begin(), tree_prefix.end(), [&](const auto& p) { return p[0] == path[0]; });
-    if (top == tree_prefix.end()) {
-      tree_prefix.push_back(path);
-    } else {
-      size_t shared = 0;
-      while (shared < top->size() && shared < path.size() && (*top)[shared] == path[shared]) ++shared;
-      top->resize(shared);
+    if (tree_seen[top[joint]]) continue;
+    tree_seen[top[joint]] = true;
+    int root = top[joint];
+    const int all = seeds_below[root];
+    for (bool descended = true; descended && !is_seed[root];) {
+      descended = false;
+      for (int c : tree.children[root]) {
+        if (seeds_below[c] == all) {
+          root = c, descended = true;
+          break;
+        }
+      }
     }
+    roots.push_back(root);
   }
-  for (int joint : seed) {
-    const std::vector<int> path = path_to_top(joint);
-    const auto& prefix = *std::find_if(tree_prefix.begin(), tree_prefix.end(), [&](const auto& p) { return p[0] == path[0]; });
-    for (size_t i = prefix.size() - 1; i < path.size(); ++i) selected[path[i]] = true;
-  }
+  // Depth first from each common root through the nodes on the way to a seed.
   std::vector<int> order;
-  if (tree_prefix.size() > 1) order.push_back(-1);
-  for (const auto& prefix : tree_prefix) {
-    std::vector<int> stack = {prefix.back()};
+  if (roots.size() > 1) order.push_back(-1);
+  for (int root : roots) {
+    std::vector<int> stack = {root};
     while (!stack.empty()) {
       const int n = stack.back();
       stack.pop_back();
       order.push_back(n);
       const std::vector<int>& children = tree.children[n];
       for (auto c = children.rbegin(); c != children.rend(); ++c) {
-        if (selected[*c]) stack.push_back(*c);
+        if (seeds_below[*c] > 0) stack.push_back(*c);
       }
     }
   }
@@ -163,9 +197,9 @@ std::vector<std::string> JointNames(const NodeTree& tree, std::span<const int> o
   std::vector<std::string> names;
   std::unordered_set<std::string> used;
   for (int n : order) {
-    const std::string own = n < 0 ? "Root" : tree.names[n];
-    std::string name = own.empty() ? fmt::format("node{}", n) : own;
-    for (int k = 1; !used.insert(name).second; ++k) name = fmt::format("{}_{}", n < 0 ? "Root" : own, k);
+    const std::string base = n < 0 ? "Root" : (tree.names[n].empty() ? fmt::format("node{}", n) : tree.names[n]);
+    std::string name = base;
+    for (int k = 1; !used.insert(name).second; ++k) name = fmt::format("{}_{}", base, k);
     names.push_back(name);
   }
   return names;
@@ -193,6 +227,16 @@ Status CheckTrack(Track& track, std::string_view where) {
       return MakeError(ErrorKind::kInput, fmt::format("{}: zero rotation at key {}", where, k));
     }
     for (size_t i = 0; i < components; ++i) v[i] = static_cast<float>(v[i] / norm);
+  }
+  if (track.interpolation != Track::Interpolation::kCubic) return {};
+  if (track.tangents.size() != 2 * track.values.size()) {
+    return MakeError(ErrorKind::kInput, fmt::format("{}: {} tangents for {} keys", where,
+                                                    track.tangents.size() / components, track.times.size()));
+  }
+  for (size_t i = 0; i < track.tangents.size(); ++i) {
+    if (!std::isfinite(track.tangents[i])) {
+      return MakeError(ErrorKind::kInput, fmt::format("{}: non-finite tangent at key {}", where, i / (2 * components)));
+    }
   }
   return {};
 }

@@ -45,12 +45,13 @@ struct NodeTree {
 // the file kind in the error ("glTF", "FBX").
 Status CheckJointCount(size_t joints, std::string_view format);
 
-// Every node, parents before children (by depth); an error when the parents form a cycle.
+// Every node, parents before children (by depth), in linear time; an error when the parents form a cycle.
 Expected<std::vector<int>> ParentsFirst(const NodeTree& tree);
 
 // The `seed` nodes closed under "ancestors up to the common root" of each tree, in depth-first order. More
 // than one tree (a forest) gets a synthetic root first, written as -1.
-std::vector<int> OrderJoints(const NodeTree& tree, std::span<const int> seed);
+// Linear in the nodes; an error when the parents form a cycle.
+Expected<std::vector<int>> OrderJoints(const NodeTree& tree, std::span<const int> seed);
 
 // Unique names of the ordered joints: the node's own, "node<N>" when it has none, "Root" for the
 // synthetic root, with "_<k>" added to repeats.
@@ -78,16 +79,20 @@ struct Track {
   Path path = Path::kTranslation;
   enum class Interpolation { kLinear, kStep, kCubic } interpolation = Interpolation::kLinear;
   std::vector<float> times;
-  std::vector<float> values;  // 3 or 4 (x, y, z, w) components per key (CUBICSPLINE: the value points only)
+  std::vector<float> values;  // 3 or 4 (x, y, z, w) components per key
+  // kCubic only: each key's in-tangent and then its out-tangent, components each, in value units per
+  // second (glTF's CUBICSPLINE layout without the value between them).
+  std::vector<float> tangents;
 
   int Components() const { return path == Path::kRotation ? 4 : 3; }
   glm::dvec4 Value(size_t key) const;
-  // The property at time t (clamped to the first and last key).
+  // The property at time t (clamped to the first and last key): linear (rotations slerped), step, or
+  // cubic Hermite between keys (rotations then normalised, as glTF specifies).
   glm::dvec4 Sample(double t) const;
 };
 
 // One check for every reader's tracks: refuses key times that are not finite or that decrease, values
-// that are not finite or do not fill the keys, and zero rotations; scales rotations to unit length (a
+// and tangents that are not finite or do not fill the keys, and zero rotations; scales rotations to unit length (a
 // file's rotations may carry float error or an exporter's unnormalised values). `where` names the
 // channel in the error.
 Status CheckTrack(Track& track, std::string_view where);

@@ -91,12 +91,12 @@ TEST(NodeTree, ParentsComeFirstAndACycleIsRefused) {
 
 TEST(NodeTree, JointsOfOneTreeOrOfAForestUnderASyntheticRoot) {
   const NodeTree tree = Forest();
-  EXPECT_EQ(OrderJoints(tree, std::vector<int>{2}), (std::vector<int>{2}));  // one joint is its own root
-  const std::vector<int> one_tree = OrderJoints(tree, std::vector<int>{2, 0});
+  EXPECT_EQ(*OrderJoints(tree, std::vector<int>{2}), (std::vector<int>{2}));  // one joint is its own root
+  const std::vector<int> one_tree = *OrderJoints(tree, std::vector<int>{2, 0});
   EXPECT_EQ(one_tree, (std::vector<int>{0, 1, 2}));  // the node between two joints is one too
   EXPECT_EQ(JointNames(tree, one_tree), (std::vector<std::string>{"hips", "node1", "hips_1"}));
 
-  const std::vector<int> forest = OrderJoints(tree, std::vector<int>{2, 0, 5, 4});
+  const std::vector<int> forest = *OrderJoints(tree, std::vector<int>{2, 0, 5, 4});
   EXPECT_EQ(forest, (std::vector<int>{-1, 0, 1, 2, 4, 5}));  // the lamp (3) is in neither tree's joints
   EXPECT_EQ(forest.front(), -1);
   EXPECT_EQ(JointNames(tree, forest).front(), "Root");
@@ -108,6 +108,82 @@ TEST(NodeTree, JointsOfOneTreeOrOfAForestUnderASyntheticRoot) {
     ASSERT_NE(at, forest.end());
     EXPECT_LT(at - forest.begin(), static_cast<long>(i));
   }
+}
+
+TEST(NodeTree, AnUnnamedNodeWhoseDefaultNameIsTakenKeepsItInItsSuffix) {
+  NodeTree tree;
+  tree.parent = {-1, 0, 1};
+  tree.children = {{1}, {2}, {}};
+  tree.names = {"node1", "", "node1"};
+  EXPECT_EQ(JointNames(tree, std::vector<int>{0, 1, 2}), (std::vector<std::string>{"node1", "node1_1", "node1_2"}));
+}
+
+// A chain this deep is a few MB of glTF; walking every node up to the top (the sum of all depths, 5e11 steps
+// here) never ends, so both walks must be linear.
+TEST(NodeTree, AMillionNodeChainIsOrderedInLinearTime) {
+  constexpr int kNodes = 1'000'000;
+  NodeTree chain;
+  chain.parent.resize(kNodes);
+  chain.children.resize(kNodes);
+  chain.names.resize(kNodes);
+  for (int n = 0; n < kNodes; ++n) {
+    chain.parent[n] = n - 1;
+    if (n + 1 < kNodes) chain.children[n] = {n + 1};
+  }
+  Expected<std::vector<int>> parents_first = ParentsFirst(chain);
+  ASSERT_TRUE(parents_first);
+  for (int i = 0; i < kNodes; ++i) ASSERT_EQ((*parents_first)[i], i);
+  // Every node a seed, listed leaf first: the common root is still the top.
+  std::vector<int> seed(kNodes);
+  for (int n = 0; n < kNodes; ++n) seed[n] = kNodes - 1 - n;
+  Expected<std::vector<int>> order = OrderJoints(chain, seed);
+  ASSERT_TRUE(order);
+  ASSERT_EQ(order->size(), static_cast<size_t>(kNodes));
+  EXPECT_EQ(order->front(), 0);
+  EXPECT_EQ(order->back(), kNodes - 1);
+  // Two seeds deep in the chain: the joints start at the upper one.
+  order = OrderJoints(chain, std::vector<int>{kNodes - 1, kNodes / 2});
+  ASSERT_TRUE(order);
+  EXPECT_EQ(order->size(), static_cast<size_t>(kNodes / 2));
+  EXPECT_EQ(order->front(), kNodes / 2);
+  chain.parent[0] = kNodes - 1;  // closes the chain into a cycle
+  EXPECT_FALSE(ParentsFirst(chain));
+  EXPECT_FALSE(OrderJoints(chain, std::vector<int>{1}));
+}
+
+TEST(NodeTree, StepAndCubicSplineTracksFollowTheirOwnCurves) {
+  Track step;
+  step.path = Path::kTranslation;
+  step.interpolation = Track::Interpolation::kStep;
+  step.times = {0, 1};
+  step.values = {0, 0, 0, 2, 0, 0};
+  ASSERT_TRUE(CheckTrack(step, "step"));
+  EXPECT_DOUBLE_EQ(step.Sample(0.9).x, 0.0);
+  EXPECT_DOUBLE_EQ(step.Sample(1.0).x, 2.0);
+
+  // x(t) = t^3 over keys at 0, 1 and 3 s: values 0, 1, 27; tangents 3t^2 = 0, 3, 27 (in and out alike). A
+  // cubic Hermite segment reproduces a cubic exactly.
+  Track cubic;
+  cubic.path = Path::kTranslation;
+  cubic.interpolation = Track::Interpolation::kCubic;
+  cubic.times = {0, 1, 3};
+  cubic.values = {0, 0, 0, 1, 0, 0, 27, 0, 0};
+  cubic.tangents = {0, 0, 0, 0, 0, 0, 3, 0, 0, 3, 0, 0, 27, 0, 0, 27, 0, 0};
+  ASSERT_TRUE(CheckTrack(cubic, "cubic"));
+  for (double t : {0.25, 0.5, 1.5, 2.0, 2.75}) EXPECT_NEAR(cubic.Sample(t).x, t * t * t, 1e-5) << t;
+  cubic.tangents.pop_back();
+  EXPECT_TRUE(Says(CheckTrack(cubic, "cubic"), "cubic: 5 tangents for 3 keys"));
+
+  // A quarter turn about z with zero tangents eases in and out, and is normalised on the way.
+  Track turn = Rotations({0, 1}, {0, 0, 0, 1, 0, 0, static_cast<float>(std::sqrt(0.5)), static_cast<float>(std::sqrt(0.5))});
+  turn.interpolation = Track::Interpolation::kCubic;
+  turn.tangents.assign(16, 0.0f);
+  ASSERT_TRUE(CheckTrack(turn, "turn"));
+  const glm::dvec4 half = turn.Sample(0.5);
+  EXPECT_NEAR(glm::length(half), 1.0, 1e-9);
+  EXPECT_NEAR(2 * std::atan2(half.z, half.w), M_PI / 4, 1e-6);  // symmetric: half way at half time
+  const glm::dvec4 early = turn.Sample(0.1);
+  EXPECT_LT(2 * std::atan2(early.z, early.w), 0.1 * M_PI / 2 * 0.5);  // eased: slower than linear at the start
 }
 
 Track EveryKey(double fps, int keys) {
@@ -164,7 +240,7 @@ TEST(NodeTree, TheTakeHasTheWorldPositionsOfTheFile) {
   ASSERT_TRUE(CheckTrack(turn, "turn"));
   const std::vector<Track> tracks = {turn};
   const Timing timing{.fps = 4, .start_s = 0, .frame_count = 5};
-  const std::vector<int> order = OrderJoints(tree, std::vector<int>{1, 2, 3});
+  const std::vector<int> order = *OrderJoints(tree, std::vector<int>{1, 2, 3});
   Expected<Take> take = BuildTake(tree, order, rest, tracks, timing, 0.01, "test");
   ASSERT_TRUE(take) << take.error().message;
   ASSERT_TRUE(take->Validate());

@@ -32,13 +32,17 @@ std::span<const ExporterEntry> Exporters() {
 }
 
 std::span<const ImporterEntry> Importers() {
+  // Overloaded validators: the table takes their stream form.
   static const ImporterEntry kTable[] = {
-      {"bvh", ".bvh", "Biovision Hierarchy (units and up axis guessed, see docs/formats.md)", true, &ReadBvh},
-      {"glb", ".glb", "glTF 2.0 binary: first skin and first animation", false, &ReadGltf},
-      {"gltf", ".gltf", "glTF 2.0 JSON: first skin and first animation", false, &ReadGltf},
+      {"bvh", ".bvh", "Biovision Hierarchy (units and up axis guessed, see docs/formats.md)", true, &ReadBvh,
+       &ValidateBvh},
+      {"glb", ".glb", "glTF 2.0 binary: first skin and first animation", false, &ReadGltf,
+       static_cast<ValidateFn>(&ValidateGltf)},
+      {"gltf", ".gltf", "glTF 2.0 JSON: first skin and first animation", false, &ReadGltf,
+       static_cast<ValidateFn>(&ValidateGltf)},
       {"fbx", ".fbx", "FBX, read with Assimp: the skin's bones and the first animation, in the file's units and axes", false,
-       &ReadFbx},
-      {"joints", ".json", "vid2rig joints file of the 16-joint body model", false, &ReadJointsJson},
+       &ReadFbx, static_cast<ValidateFn>(&ValidateFbx)},
+      {"joints", ".json", "vid2rig joints file of the 16-joint body model", false, &ReadJointsJson, &ValidateJointsJson},
   };
   return kTable;
 }
@@ -85,7 +89,7 @@ Status ExportFiles(std::span<const ExportTarget> targets, const Take& take, cons
                                                            temporaries[i].parent_path().string()));
       } else {
         status = targets[i].exporter->write(take, options, out);
-        out.flush();
+        out.close();  // the last buffered bytes reach the disk here, and can fail here
         if (status && !out) {
           status = MakeError(ErrorKind::kOutput, fmt::format("cannot write {}: disk full or I/O error", path.string()));
         }

@@ -1,13 +1,16 @@
 // exporters/registry.h — the one explicit table of file formats (Assimp's exporter table, minus
-// self-registration): each entry is {id, extension, description, function}. Adding a format is one
-// row in registry.cc plus its writer or reader.
+// self-registration): each entry is {id, extension, description, flag, function(s)}, a writer for the
+// exporters and a reader and a validator for the importers. Adding a format is one row in registry.cc
+// plus its writer or reader; convert, validate and --help find it there.
 #pragma once
 
 #include <filesystem>
 #include <istream>
 #include <ostream>
 #include <span>
+#include <string>
 #include <string_view>
+#include <vector>
 
 #include "exporters/export_options.h"
 #include "skeleton/animation.h"
@@ -16,6 +19,8 @@ namespace vid2rig {
 
 using WriteFn = Status (*)(const Take& take, const ExportOptions& options, std::ostream& out);
 using ReadFn = Expected<Take> (*)(std::istream& in, const ImportOptions& options);
+// `vid2rig validate`: one line per defect, empty when clean; options.base_directory is the file's folder.
+using ValidateFn = std::vector<std::string> (*)(std::istream& in, const ImportOptions& options);
 
 struct ExporterEntry {
   std::string_view id;           // "bvh"
@@ -31,6 +36,7 @@ struct ImporterEntry {
   std::string_view description;
   bool file_units_unknown;  // BVH has no units nor up axis: guess them (glTF is metres, Y up by spec)
   ReadFn read;
+  ValidateFn validate;
 };
 
 std::span<const ExporterEntry> Exporters();

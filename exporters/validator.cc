@@ -1,33 +1,28 @@
 #include "exporters/validator.h"
 
-#include <algorithm>
 #include <fstream>
-#include <iterator>
+#include <string>
 
 #include <fmt/format.h>
 
-#include "exporters/bvh.h"
-#include "exporters/fbx.h"
-#include "exporters/gltf.h"
-#include "exporters/joints_json.h"
 #include "exporters/registry.h"
 
 namespace vid2rig {
 
 Expected<std::vector<std::string>> ValidateFile(const std::filesystem::path& path) {
-  std::string extension = path.extension().string();
-  std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return std::tolower(c); });
   if (auto status = CheckInputFile(path); !status) return std::unexpected(status.error());
+  const ImporterEntry* format = FindImporterByExtension(path.extension().string());
+  if (!format) {
+    std::string known;
+    for (const ImporterEntry& entry : Importers()) known += fmt::format("{}{}", known.empty() ? "" : ", ", entry.extension);
+    return MakeError(ErrorKind::kUsage, fmt::format("{}: cannot validate '{}' files ({})", path.string(),
+                                                    path.extension().string(), known));
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) return MakeError(ErrorKind::kInput, fmt::format("{}: cannot be opened for reading", path.string()));
-  if (extension == ".bvh") return ValidateBvh(in);
-  if (extension == ".json") return ValidateJointsJson(in);
-  if (extension == ".gltf" || extension == ".glb" || extension == ".fbx") {
-    const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    return extension == ".fbx" ? ValidateFbx(bytes) : ValidateGltf(bytes);
-  }
-  return MakeError(ErrorKind::kUsage,
-                   fmt::format("{}: cannot validate '{}' files (.bvh, .gltf, .glb, .fbx, .json)", path.string(), extension));
+  ImportOptions options;
+  options.base_directory = path.parent_path().string();  // a .gltf's external buffers sit beside it
+  return format->validate(in, options);
 }
 
 }  // namespace vid2rig
