@@ -61,7 +61,7 @@ function(vid2rig_add_test name)
   endif()
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
-  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} fmt::fmt GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     VID2RIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     VID2RIG_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")

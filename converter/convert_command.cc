@@ -209,8 +209,11 @@ Status ConvertOptions::Check() const {
   }
   if (max_frames < 2) return MakeError(ErrorKind::kUsage, "--max-frames must be at least 2");
   if (max_dimension_px < 16) return MakeError(ErrorKind::kUsage, "--max-size must be at least 16 pixels");
-  if (metres_per_unit < 0 || !std::isfinite(metres_per_unit) || (typed("--input-scale") && metres_per_unit == 0)) {
-    return MakeError(ErrorKind::kUsage, fmt::format("--input-scale {} must be positive (metres per file unit)", metres_per_unit));
+  // Up to a kilometre per unit: more is no rig, and would overflow the offsets into infinities.
+  constexpr double kMaxMetresPerUnit = 1000;
+  if (metres_per_unit < 0 || !(metres_per_unit <= kMaxMetresPerUnit) || (typed("--input-scale") && metres_per_unit == 0)) {
+    return MakeError(ErrorKind::kUsage, fmt::format("--input-scale {} must be positive and at most {} (metres per file unit)",
+                                                    metres_per_unit, kMaxMetresPerUnit));
   }
   if (!joints_path.empty() && FindExporterByExtension(fs::path(joints_path).extension().string()) != FindExporter("joints")) {
     return MakeError(ErrorKind::kUsage, fmt::format("--joints {}: the joints file is JSON and must end in .json", joints_path));

@@ -197,6 +197,10 @@ TEST(Convert, OptionsTheInputDoesNotReadAreRefused) {
   EXPECT_FALSE(options.Check());
   options.metres_per_unit = 0.01;
   EXPECT_TRUE(options.Check());
+  options.metres_per_unit = 1e300;  // would overflow the rig's offsets: said here, not by a writer later
+  EXPECT_NE(options.Check().error().message.find("--input-scale 1e+300 must be positive and at most 1000"),
+            std::string::npos) << options.Check().error().message;
+  options.metres_per_unit = 0.01;
   options.given.clear();
   options.joints_path = "joints.bvh";
   EXPECT_FALSE(options.Check());

@@ -199,7 +199,7 @@ void AddSynthCommand(CLI::App& app, int* exit_code) {
   SynthOptions& o = command->synth;
   CLI::App* cmd = app.add_subcommand("synth", "Render a mocap file (.bvh .glb .gltf .fbx) as a monocular video with ground truth");
   cmd->add_option("MOCAP", command->mocap_path, "Mocap of a known rig (CMU, Mixamo, Bandai, iClone, body model)")->required();
-  cmd->add_option("-o,--output", command->video_path, "Video to write (.mp4 or .avi)")->required();
+  cmd->add_option("-o,--output", command->video_path, "Video to write (.mp4, .mov or .avi)")->required();
   cmd->add_option("--truth", command->truth_path, "Ground-truth JSON to write (default: beside the video, .truth.json)");
   cmd->add_option("--camera", command->camera, "Camera model")->check(CLI::IsMember({"ortho", "perspective", "persp"}))->capture_default_str();
   cmd->add_option("--distance", o.distance_m, "Perspective: camera distance, metres")->capture_default_str();

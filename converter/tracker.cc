@@ -97,7 +97,7 @@ bool TrackerOptions::Check() const {
          growth_window_frames >= 0 && growth_deadband >= 0 && growth_deadband < 1 && feet_band >= 0 &&
          feet_band < 1 && feet_ground >= 0 && feet_ground <= 1 && feet_min_area >= 0 && feet_min_area <= 1 &&
          feet_tie_min_confidence >= 0 && feet_tie_min_confidence <= 1 && feet_knee_tie_min_px >= 0 &&
-         extremity_slack >= 0 && extremity_slack < 1 && extremity_cone_cos < 1 && extremity_fan_deg >= 0 &&
+         extremity_slack >= 0 && extremity_slack < 1 && extremity_fan_deg >= 0 &&
          extremity_min_limb >= 0 &&
          arm_upper_arm_cone_deg >= 0 && arm_upper_arm_cone_deg < 180 && min_below_head >= 0 && min_below_head < 1 &&
          (max_below_head == 0 || max_below_head > 1) &&
@@ -205,23 +205,6 @@ float RayExit(const cv::Mat& mask, cv::Point2f from_px, cv::Point2f unit, float 
     }
   }
   return -1;
-}
-
-bool SilhouetteTip(const std::vector<cv::Point>& contour, cv::Point2f from_px, cv::Point2f direction,
-                   double cone_cos, double max_distance_px, double max_offset_px, cv::Point2f* tip_px) {
-  const float dl = Length(direction);
-  if (dl < 1e-6f) return false;
-  const cv::Point2f unit = direction / dl;
-  double best = -1;
-  for (const cv::Point& q : contour) {
-    const cv::Point2f v = cv::Point2f(q) - from_px;
-    const double d = Length(v);
-    const double along = v.dot(unit), across = std::abs(v.x * unit.y - v.y * unit.x);
-    if (d < 1 || d > max_distance_px || along < cone_cos * d || across > max_offset_px || d <= best) continue;
-    best = d;
-    *tip_px = cv::Point2f(q);
-  }
-  return best > 0;
 }
 
 JointTracker::JointTracker(const TrackerOptions& options, const std::array<float, kJoints>& image_bone_max_px,

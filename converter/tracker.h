@@ -16,9 +16,10 @@ namespace vid2rig {
 struct TrackerOptions {
   int window_px = 31;          // LK window; body points on clothing are low-texture, so larger than 21
   int pyramid_levels = 4;      // maxLevel of the pyramid
-  int max_iterations = 30;
-  double epsilon = 0.01;
-  double min_eigen_threshold = 1e-4;
+  int max_iterations = 30;            // LK iterations per pyramid level (cv::TermCriteria count)
+  double epsilon = 0.01;              // LK stops when an iteration moves the point less than this, in pixels
+  double min_eigen_threshold = 1e-4;  // LK drops a window whose gradient matrix's min eigenvalue / window area
+                                      // is below this (OpenCV's minEigThreshold: a textureless patch)
   double max_forward_backward_px = 1.5;  // Kalal et al. 2010: round trip must come back this close
   // A round trip within this (and the appearance check passed) keeps the flow with confidence x
   // doubtful_confidence_factor instead of declaring the joint lost (0 = strict). 3 px: on the shared
@@ -79,7 +80,6 @@ struct TrackerOptions {
   // always. A ray that stays in the mask (a hand in front of the torso) gives no end.
   double extremity_slack = 0.35;
   double extremity_tolerance_px = 3;
-  double extremity_cone_cos = 0.8;      // SilhouetteTip's cone (kept for callers of that function)
   double extremity_fan_deg = 15;        // rays at 0, +-fan/2, +-fan around the limb direction
   double extremity_max_drift = 1.5;
   // A tracked extremity whose limb (joint - parent) is shorter than this x the bone's image bound is not
@@ -260,11 +260,5 @@ void DeriveTorsoJoints(Pose2D* pose);
 // leaves the mask (3 pixels outside in a row), searched up to max_px; -1 if it does not leave by then or
 // starts outside.
 float RayExit(const cv::Mat& mask, cv::Point2f from_px, cv::Point2f unit, float max_px);
-
-// Image positions of a joint's silhouette tip: the mask contour point farthest from `from_px` within the
-// cone of cosine `cone_cos` around `direction`, no farther than `max_distance_px` from it and no farther
-// than `max_offset_px` from the line through it along `direction`. False if none.
-bool SilhouetteTip(const std::vector<cv::Point>& contour, cv::Point2f from_px, cv::Point2f direction,
-                   double cone_cos, double max_distance_px, double max_offset_px, cv::Point2f* tip_px);
 
 }  // namespace vid2rig

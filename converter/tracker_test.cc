@@ -1431,18 +1431,6 @@ TEST(Tracker, DeriveTorsoJointsUsesTheAnthropometricProportions) {
   EXPECT_LT(Distance(pose.joint_in_image_px[body::kAbdomen], truth.joint_in_image_px[body::kAbdomen]), 1e-3f);
 }
 
-TEST(Tracker, SilhouetteTipIsTheFarthestContourPointInTheCone) {
-  cv::Mat mask = cv::Mat::zeros(100, 100, CV_8U);
-  cv::line(mask, {20, 50}, {80, 50}, 255, 5);
-  cv::line(mask, {20, 50}, {20, 90}, 255, 5);  // a second branch outside the cone
-  std::vector<std::vector<cv::Point>> contours;
-  cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
-  cv::Point2f tip;
-  ASSERT_TRUE(SilhouetteTip(contours[0], {20, 50}, {1, 0}, 0.8, 200, 10, &tip));
-  EXPECT_NEAR(tip.x, 82, 1.5);
-  EXPECT_NEAR(tip.y, 50, 2.5);
-}
-
 TEST(Tracker, RayExitIsWhereTheRayLeavesTheMask) {
   cv::Mat mask = cv::Mat::zeros(100, 100, CV_8U);
   cv::rectangle(mask, cv::Rect(10, 45, 61, 11), 255, -1);  // x 10..70

@@ -246,6 +246,12 @@ Expected<Take> ConvertVideo(const VideoConvertOptions& options, VideoConvertRepo
     if (options.progress) options.progress("tracking", index + 1, source->live() ? -1 : source->frame_count());
   }
   if (first_frame < 0) {  // a live stream that ended before its first frame was found
+    if (poses.empty()) {  // not one frame: not a stream FFmpeg can read as it comes
+      return MakeError(ErrorKind::kInput, fmt::format("{}: no frame of the stream could be decoded (an MP4 read "
+                                                      "from a pipe needs its index at the start: remux it with "
+                                                      "'ffmpeg -i IN.mp4 -c copy -movflags +faststart OUT.mp4')",
+                                                      options.input));
+    }
     if (live_search.best < 0) return std::unexpected(live_search.NoPerson(static_cast<int>(poses.size()), *model));
     return MakeError(ErrorKind::kNoPerson, fmt::format("{}: the stream ended before an upright, symmetric, "
                                                        "whole-body frame ({})", options.input, live_search.first_reason));

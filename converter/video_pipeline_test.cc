@@ -4,7 +4,14 @@
 // knees and elbows.
 #include "converter/video_pipeline.h"
 
+#include <csignal>
 #include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 #include <functional>
 
 #include <fmt/format.h>
@@ -305,6 +312,36 @@ TEST(VideoPipelineErrors, RefusesMissingAndTooShortInput) {
   const auto one_frame = ConvertVideo(options, &report);
   ASSERT_FALSE(one_frame);
   EXPECT_EQ(one_frame.error().kind, ErrorKind::kInput);
+}
+
+// The bundled sample piped in live: its MP4 index is at the end, so FFmpeg decodes no frame as it comes.
+// That is an unreadable input (exit 3) that says how to fix it, not "no person in view" (exit 4).
+TEST(VideoPipelineErrors, ALiveStreamWithNoDecodableFrameIsAnInputError) {
+  vid2rig::testing::ScratchFolder folder;
+  const std::filesystem::path fifo = folder / "walk.mp4";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const std::filesystem::path sample = std::filesystem::path(VID2RIG_SOURCE_DIR) / "samples" / "walk.mp4";
+  // The writer end: the whole file, or as much as the reader takes before it closes the pipe.
+  const auto previous = std::signal(SIGPIPE, SIG_IGN);
+  std::thread writer([&] {
+    std::ifstream in(sample, std::ios::binary);
+    std::ofstream out(fifo, std::ios::binary);
+    out << in.rdbuf();
+  });
+  VideoConvertOptions options;
+  options.input = fifo.string();
+  options.video.live = true;
+  VideoConvertReport report;
+  const auto result = ConvertVideo(options, &report);
+  // Unblock a writer still waiting to open (the reader failed before opening the pipe), then join it.
+  // Non-blocking, so that it does not wait in turn when the writer is done already.
+  const int unblock = ::open(fifo.c_str(), O_RDONLY | O_NONBLOCK);
+  if (unblock >= 0) ::close(unblock);
+  writer.join();
+  std::signal(SIGPIPE, previous);
+  ASSERT_FALSE(result);
+  EXPECT_EQ(result.error().kind, ErrorKind::kInput) << result.error().message;
+  EXPECT_NE(result.error().message.find("-movflags +faststart"), std::string::npos) << result.error().message;
 }
 
 TEST(VideoPipelineErrors, EmptySceneIsNoPerson) {

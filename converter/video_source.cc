@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string_view>
 #include <regex>
 
 #include <fmt/core.h>
@@ -53,6 +56,33 @@ bool OpenCapture(const std::string& uri, VideoKind kind, cv::VideoCapture* captu
   return capture->open(uri, cv::CAP_FFMPEG);
 }
 
+// Whether a file's first 4 KiB are plain text: FFmpeg's tty demuxer "plays" any text file as a video of
+// its characters, so a mocap file with the wrong extension (take.bvh.bak) would convert to junk. No video
+// container starts with 4 KiB of text (a .y4m's pixels follow its one-line header).
+bool LooksLikeText(const std::string& path, std::string* start) {
+  std::ifstream in(path, std::ios::binary);
+  std::string head(4096, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<size_t>(in.gcount()));
+  *start = head;
+  if (head.empty()) return false;
+  return std::all_of(head.begin(), head.end(), [](char c) {  // printable ASCII and whitespace
+    const auto b = static_cast<unsigned char>(c);
+    return b == '\t' || b == '\n' || b == '\r' || b == '\f' || (b >= 0x20 && b < 0x7F);
+  });
+}
+
+// "NAME is a text file, not a video", with the format it looks like when it is one we read.
+Error TextInputError(const std::string& path, const std::string& start) {
+  std::string hint;
+  const size_t first = start.find_first_not_of(" \t\r\n");
+  const std::string_view text = first == std::string::npos ? std::string_view() : std::string_view(start).substr(first);
+  if (text.starts_with("HIERARCHY")) hint = " (it looks like a BVH file: name it .bvh)";
+  else if (text.starts_with("{")) hint = " (JSON: a glTF file is read as .gltf, a joints file as .json)";
+  else if (text.starts_with("; FBX")) hint = " (it looks like an ASCII FBX file: name it .fbx)";
+  return Error{ErrorKind::kInput, fmt::format("{}: is a text file, not a video{}", path, hint)};
+}
+
 }  // namespace
 
 VideoKind VideoKindOf(const std::string& uri) {
@@ -85,7 +115,20 @@ Expected<VideoSource> VideoSource::Open(const std::string& uri, const VideoSourc
   // A local file is checked first, for a clear message; a URL (rtsp://, http://) goes to FFmpeg as it is.
   const bool url = IsUrl(uri);
   if (state->kind == VideoKind::kFile && !url) {
-    if (auto status = CheckInputFile(uri); !status) return std::unexpected(status.error());
+    // A pipe or a device can be read once: a clip is read twice (the first frame is searched ahead), and
+    // the second open of a FIFO would wait for a writer for ever. Checked without opening it, which blocks.
+    std::error_code ec;
+    const std::filesystem::file_type type = std::filesystem::status(uri, ec).type();
+    const bool stream = type == std::filesystem::file_type::fifo || type == std::filesystem::file_type::character ||
+                        type == std::filesystem::file_type::socket;
+    if (stream && !options.live) {
+      return MakeError(ErrorKind::kUsage, fmt::format("{}: is a pipe or a device, which can be read only once: add "
+                                                      "--live to convert it as a stream", uri));
+    }
+    if (!stream) {
+      if (auto status = CheckInputFile(uri); !status) return std::unexpected(status.error());
+      if (std::string start; LooksLikeText(uri, &start)) return std::unexpected(TextInputError(uri, start));
+    }
   }
   if (!OpenCapture(uri, state->kind, &state->capture)) {
     if (url) {

@@ -2,6 +2,8 @@
 
 #include <filesystem>
 
+#include <sys/stat.h>
+
 #include <fmt/core.h>
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
@@ -126,6 +128,20 @@ TEST(VideoSource, ReadsAnImageSequence) {
   fs::remove_all(dir);
 }
 
+// A named pipe without --live: refused at once, without opening it (which would wait for a writer), since a
+// clip is read twice and a pipe only once.
+TEST(VideoSource, APipeNeedsLive) {
+  const fs::path dir = TempDir("fifo");
+  const fs::path fifo = dir / "clip.mp4";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const auto opened = VideoSource::Open(fifo.string(), {});
+  ASSERT_FALSE(opened);
+  EXPECT_EQ(opened.error().kind, ErrorKind::kUsage);
+  EXPECT_EQ(opened.error().message, fifo.string() + ": is a pipe or a device, which can be read only once: add --live "
+                                                     "to convert it as a stream");
+  fs::remove_all(dir);
+}
+
 TEST(VideoSource, MissingOrUndecodableFilesAreInputErrors) {
   EXPECT_EQ(VideoSource::Open("/nonexistent/clip.mp4", {}).error().message, "/nonexistent/clip.mp4: no such file");
   // A URL is not a missing file: it goes to FFmpeg (port 9 refuses at once).
@@ -139,6 +155,13 @@ TEST(VideoSource, MissingOrUndecodableFilesAreInputErrors) {
   const fs::path path = dir / "not_a_video.mp4";
   { std::FILE* f = std::fopen(path.c_str(), "wb"); std::fputs("hello", f); std::fclose(f); }
   EXPECT_EQ(VideoSource::Open(path.string(), {}).error().kind, ErrorKind::kInput);
+  // FFmpeg's tty demuxer would play a text file as a video of its characters: a BVH saved as .txt or .bak
+  // is refused and named.
+  const fs::path bvh_text = dir / "take.bvh.bak";
+  { std::FILE* f = std::fopen(bvh_text.c_str(), "wb"); std::fputs("HIERARCHY\nROOT Hips\n{\n\tOFFSET 0 0 0\n", f); std::fclose(f); }
+  EXPECT_EQ(VideoSource::Open(bvh_text.string(), {}).error().message,
+            bvh_text.string() + ": is a text file, not a video (it looks like a BVH file: name it .bvh)");
+  EXPECT_EQ(VideoSource::Open(path.string(), {}).error().message, path.string() + ": is a text file, not a video");
   // A sequence or a camera that is not there is named as such, not as an undecodable video.
   const auto sequence = VideoSource::Open((dir / "frame_%04d.png").string(), {});
   ASSERT_FALSE(sequence);

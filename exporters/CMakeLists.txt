@@ -22,7 +22,7 @@ add_library(vid2rig_exporters
 add_library(vid2rig::exporters ALIAS vid2rig_exporters)
 target_link_libraries(vid2rig_exporters
   PUBLIC vid2rig::skeleton
-  PRIVATE TinyGLTF::TinyGLTF assimp::assimp nlohmann_json::nlohmann_json)
+  PRIVATE TinyGLTF::TinyGLTF assimp::assimp nlohmann_json::nlohmann_json fmt::fmt)
 
 # Blender's half of the FBX exporter ships inside the program, so vid2rig needs no data files at run time.
 file(READ ${CMAKE_CURRENT_SOURCE_DIR}/blender/glb_to_fbx.py VID2RIG_GLB_TO_FBX_SCRIPT)

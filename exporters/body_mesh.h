@@ -1,6 +1,6 @@
 // exporters/body_mesh.h — a simple rigidly skinned body for any Skeleton, built in its rest pose.
 //
-// Internal to the exporters (glTF, FBX): it gives a skeleton-only take something a viewer can show.
+// Used by the glTF writer (and so the FBX one): it gives a skeleton-only take something a viewer can show.
 // One tapered octagonal prism per bone, from each joint to each child and, for leaves, to the End Site
 // (or a short tip along the incoming bone). Every vertex of a bone moves rigidly with the joint the
 // bone starts at.

@@ -22,7 +22,9 @@ struct ImportOptions {
   // Metres per file unit; 0: the format's own (glTF metres, FBX its UnitScaleFactor) or, for BVH, a guess
   // from the rest pose's height (see docs/formats.md, "Reading foreign files").
   double metres_per_unit = 0;
-  // Turn Z-up rigs (iClone, 3ds Max) to the contract's Y up.
+  // Bring the file's axes to the contract's Y up. BVH: a Z-up rig (iClone, 3ds Max), guessed from its rest
+  // figure, is turned. FBX: the file's declared axes are applied, a left-handed set mirrored; false keeps
+  // the file's own axes as they are. glTF is Y up by its spec and ignores it.
   bool fix_up_axis = true;
   // Where relative URIs (a .gltf's external buffers) resolve; ImportFile sets it to the file's folder.
   std::string base_directory;

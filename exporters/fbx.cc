@@ -54,6 +54,10 @@ Status WriteText(const fs::path& path, std::string_view text) {
 
 Status WriteFbx(const Take& take, const ExportOptions& options, std::ostream& out) {
   const std::string blender = FindBlender(options);
+  if (blender.empty() && !options.blender_path.empty()) {
+    return MakeError(ErrorKind::kOutput, fmt::format("FBX export: --blender {} is not an executable file (nor a program "
+                                                     "on PATH)", options.blender_path));
+  }
   if (blender.empty()) {
     return MakeError(ErrorKind::kOutput,
                      "FBX export needs Blender, which was not found: install it with 'apt-get install blender' "

@@ -445,14 +445,29 @@ TEST(Fbx, TheRegistryReadsFbxByExtension) {
 }
 
 TEST(Fbx, MissingBlenderIsAClearOutputError) {
+  // A --blender path that is not there is named as such.
   ExportOptions options;
   options.blender_path = "/nonexistent/blender";
   EXPECT_TRUE(FindBlender(options).empty());
   std::stringstream out;
-  const Status status = WriteFbx(testing::SmoothRandomBodyTake(3, 0.2, 1), options, out);
+  Status status = WriteFbx(testing::SmoothRandomBodyTake(3, 0.2, 1), options, out);
   ASSERT_FALSE(status);
   EXPECT_EQ(status.error().kind, ErrorKind::kOutput);
-  EXPECT_NE(status.error().message.find("apt-get install blender"), std::string::npos);
+  EXPECT_EQ(status.error().message,
+            "FBX export: --blender /nonexistent/blender is not an executable file (nor a program on PATH)");
+  EXPECT_TRUE(out.str().empty());
+  // No Blender anywhere: how to install it.
+  const std::string path = std::getenv("PATH") ? std::getenv("PATH") : "";
+  const char* env = std::getenv("VID2RIG_BLENDER");
+  const std::string blender_env = env ? env : "";
+  ::setenv("PATH", "/nonexistent", 1);
+  ::unsetenv("VID2RIG_BLENDER");
+  status = WriteFbx(testing::SmoothRandomBodyTake(3, 0.2, 1), ExportOptions{}, out);
+  ::setenv("PATH", path.c_str(), 1);
+  if (env) ::setenv("VID2RIG_BLENDER", blender_env.c_str(), 1);
+  ASSERT_FALSE(status);
+  EXPECT_EQ(status.error().kind, ErrorKind::kOutput);
+  EXPECT_NE(status.error().message.find("apt-get install blender"), std::string::npos) << status.error().message;
   EXPECT_TRUE(out.str().empty());
 }
 

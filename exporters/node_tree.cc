@@ -21,10 +21,10 @@ double RoundFps(double keys_per_second) {
   return ntsc != keys_per_second ? ntsc : std::clamp(std::round(keys_per_second), 1.0, 240.0);
 }
 
-// The rotation part of a world matrix (scale and shear removed by Gram-Schmidt).
+// The rotation part of a world matrix (scale and shear removed by Gram-Schmidt). z is x × y, so a mirrored
+// matrix still gives a proper rotation.
 glm::dquat RotationOf(const glm::dmat4& m) {
-  glm::dvec3 x(m[0]), y(m[1]), z(m[2]);
-  if (glm::dot(glm::cross(x, y), z) < 0) z = -z;  // mirrored: keep a proper rotation
+  glm::dvec3 x(m[0]), y(m[1]), z;
   if (glm::length(x) < 1e-12 || glm::length(y) < 1e-12) return glm::dquat(1, 0, 0, 0);
   x = glm::normalize(x);
   y = y - glm::dot(y, x) * x;

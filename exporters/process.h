@@ -1,4 +1,4 @@
-// exporters/process.h — running an external tool (Blender) without a shell. Internal to exporters.
+// exporters/process.h — running an external tool (Blender) without a shell, for the FBX writer.
 #pragma once
 
 #include <filesystem>
