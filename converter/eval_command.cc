@@ -1,4 +1,5 @@
 // `vid2rig eval --truth T.json RESULT.bvh [RESULT_JOINTS.json] [--json]`: scores a conversion.
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -21,11 +22,6 @@ struct EvalCommandOptions {
   bool json = false;
 };
 
-std::string Lower(std::string text) {
-  for (char& c : text) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return text;
-}
-
 template <typename Reader>
 auto ReadFileWith(const std::string& path, Reader reader) -> decltype(reader(std::declval<std::istream&>())) {
   if (auto status = CheckInputFile(path); !status) return std::unexpected(status.error());
@@ -39,7 +35,7 @@ auto ReadFileWith(const std::string& path, Reader reader) -> decltype(reader(std
 Status RunEval(const EvalCommandOptions& options) {
   std::string bvh_path, joints_path;
   for (const std::string& path : options.result_paths) {
-    const std::string extension = Lower(fs::path(path).extension().string());
+    const std::string extension = LowerCaseExtension(path);
     std::string* slot = extension == ".bvh" ? &bvh_path : extension == ".json" ? &joints_path : nullptr;
     if (!slot) return MakeError(ErrorKind::kUsage, fmt::format("{}: results are a .bvh and/or a joints .json", path));
     if (!slot->empty()) return MakeError(ErrorKind::kUsage, fmt::format("two {} results given", extension));
@@ -62,6 +58,12 @@ Status RunEval(const EvalCommandOptions& options) {
   }
   Expected<EvalReport> report = Evaluate(*truth, result);
   if (!report) return std::unexpected(report.error());
+  if (report->frames_result != report->frames_truth) {
+    // score.py's rule too, but a result cut short must not pass unnoticed for a good score.
+    std::fputs(fmt::format("vid2rig: warning: the result has {} frames and the truth {}: only the first {} are scored\n",
+                           report->frames_result, report->frames_truth,
+                           std::min(report->frames_result, report->frames_truth)).c_str(), stderr);
+  }
   const std::string text = options.json ? EvalReportJson(*report) + "\n" : EvalReportTable(*report);
   std::fputs(text.c_str(), stdout);
   return {};

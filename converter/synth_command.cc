@@ -46,8 +46,7 @@ Status ParseSize(const std::string& text, SynthOptions* options) {
 
 // The codecs to try for a video file, best first, by its extension.
 Expected<std::vector<int>> VideoCodecs(const fs::path& path) {
-  std::string extension = path.extension().string();
-  for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  const std::string extension = LowerCaseExtension(path);
   // H.264 where OpenCV's FFmpeg has it (sharper texture at the same size), else MPEG-4 part 2.
   if (extension == ".mp4" || extension == ".m4v" || extension == ".mov") {
     return std::vector<int>{cv::VideoWriter::fourcc('a', 'v', 'c', '1'), cv::VideoWriter::fourcc('m', 'p', '4', 'v')};

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <exception>
 #include <iterator>
+#include <span>
 #include <unordered_set>
 
 #include <assimp/config.h>
@@ -347,6 +348,35 @@ double DeclaredFps(const aiScene& scene) {
   return fps >= 0.01 && fps <= 1000 ? node_tree::SnapNtsc(fps) : 0;  // Assimp's 29.9700262 is 30000/1001
 }
 
+// A leaf joint's End Site: the node's vid2rig_end_site property (ours: the glTF extra that Blender keeps as a
+// bone property and writes to the FBX), else its first child that is no joint, has no children and carries
+// no mesh (Mixamo's HeadTop_End, a leaf bone the skin leaves out), at its rest place in the joint's frame. A
+// prop (a mesh) is not a limb's tip.
+void AddEndSites(const fbx_internal::FlatNodes& flat, std::span<const int> order, std::span<const LocalPose> rest,
+                 node_tree::NodeTree* tree) {
+  std::vector<bool> is_joint(tree->Size(), false);
+  for (int n : order) {
+    if (n >= 0) is_joint[n] = true;
+  }
+  tree->end_sites.assign(tree->Size(), std::nullopt);
+  for (int n : order) {
+    if (n < 0) continue;
+    const std::vector<int>& children = tree->children[n];
+    if (std::any_of(children.begin(), children.end(), [&](int c) { return is_joint[c]; })) continue;
+    if (aiVector3D ours; flat.nodes[n - 1]->mMetaData &&
+                         flat.nodes[n - 1]->mMetaData->Get(std::string(node_tree::kEndSiteProperty), ours)) {
+      tree->end_sites[n] = glm::dvec3(ours.x, ours.y, ours.z);
+      continue;
+    }
+    for (int c : children) {
+      if (tree->children[c].empty() && flat.nodes[c - 1]->mNumMeshes == 0) {  // tree node c is flat node c - 1
+        tree->end_sites[n] = glm::dvec3(rest[c].Matrix()[3]);
+        break;
+      }
+    }
+  }
+}
+
 }  // namespace
 
 Expected<Take> fbx_internal::TakeFromScene(const aiScene& scene, const ImportOptions& options) {
@@ -383,6 +413,7 @@ Expected<Take> fbx_internal::TakeFromScene(const aiScene& scene, const ImportOpt
   for (int n : *file_seed) seed.push_back(n + 1);
   Expected<std::vector<int>> order = node_tree::OrderJoints(tree, seed);
   if (!order) return std::unexpected(order.error());
+  AddEndSites(flat, *order, bind_local->empty() ? rest_local : *bind_local, &tree);
 
   Expected<std::vector<Track>> tracks = ReadTracks(scene, flat, 1);
   if (!tracks) return std::unexpected(tracks.error());

@@ -81,6 +81,7 @@ struct AsciiLeg {
   double static_upper_leg_degrees = 0;  // the upper leg's static turn about Y (the pose the file is saved in)
   double static_foot_degrees = 0;       // the foot's
   bool foot_cluster = true;             // with a skin: false leaves the foot out of it (Maya: bones that deform)
+  bool toe_cluster = true;              // with a skin: false leaves the toe out (Mixamo's *_End leaves)
 
   std::string Text() const {
     constexpr long long kTicksPerSecond = 46186158000;  // FBX time unit
@@ -142,7 +143,7 @@ struct AsciiLeg {
                  "\t}\n\tDeformer: 4002, \"Deformer::Skin\", \"Skin\" {\n\t\tVersion: 101\n\t}\n";
       links += "\tC: \"OO\",4001,0\n\tC: \"OO\",4000,4001\n\tC: \"OO\",4002,4000\n";
       for (int i = 0; i < 4; ++i) {
-        if (i == 2 && !foot_cluster) continue;
+        if ((i == 2 && !foot_cluster) || (i == 3 && !toe_cluster)) continue;
         const double weight = i == 3 ? toe_weight : 1.0;
         const std::string weights = weight > 0 ? fmt::format("\t\tIndexes: *1 {{\n\t\t\ta: {}\n\t\t}}\n\t\tWeights: *1 {{\n"
                                                              "\t\t\ta: {}\n\t\t}}\n", i, weight)
@@ -367,6 +368,26 @@ TEST(Fbx, TheSkinsBonesAreTheJointsItsBindPoseTheRestAndItsWeightsAreChecked) {
   EXPECT_NE(defects[0].find("sum to 0.5"), std::string::npos) << defects[0];
 }
 
+
+TEST(Fbx, ALeafNodeTheSkinLeavesOutIsItsJointsEndSite) {
+  // Mixamo's HeadTop_End: a node under the last bone, in no cluster. It is the foot's End Site, not lost.
+  AsciiLeg leg;
+  leg.skin = true;
+  leg.toe_cluster = false;
+  Expected<Take> take = FbxFromBytes(leg.Text());
+  ASSERT_TRUE(take) << take.error().message;
+  const Skeleton& skeleton = take->skeleton;
+  ASSERT_EQ(skeleton.names, (std::vector<std::string>{"Hips", "LeftUpLeg", "LeftFoot"}));
+  ASSERT_TRUE(skeleton.end_sites_m[2]);
+  EXPECT_LT(glm::length(*skeleton.end_sites_m[2] - glm::vec3(0, -0.05f, 0.1f)), 1e-6f);
+  EXPECT_FALSE(skeleton.end_sites_m[0] || skeleton.end_sites_m[1]);
+  // As a joint (in the skin), it is a joint and no End Site.
+  leg.toe_cluster = true;
+  take = FbxFromBytes(leg.Text());
+  ASSERT_TRUE(take) << take.error().message;
+  EXPECT_EQ(take->skeleton.JointCount(), 4);
+  EXPECT_FALSE(take->skeleton.end_sites_m[2]);
+}
 
 TEST(Fbx, ABoneTheSkinLeavesOutKeepsItsPlaceInTheBindPose) {
   AsciiLeg leg;  // the upper leg bound unturned but saved turned; the foot not in the skin

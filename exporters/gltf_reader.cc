@@ -373,8 +373,17 @@ Expected<node_tree::NodeTree> ReadTree(const tinygltf::Model& model) {
   node_tree::NodeTree tree;
   tree.parent.assign(nodes, -1);
   tree.children.resize(nodes);
+  tree.end_sites.resize(nodes);
   for (int n = 0; n < nodes; ++n) {
     tree.names.push_back(model.nodes[n].name);
+    const tinygltf::Value& extras = model.nodes[n].extras;
+    if (extras.IsObject() && extras.Has(std::string(node_tree::kEndSiteProperty))) {
+      const tinygltf::Value& xyz = extras.Get(std::string(node_tree::kEndSiteProperty));
+      if (xyz.IsArray() && xyz.ArrayLen() == 3 && xyz.Get(0).IsNumber() && xyz.Get(1).IsNumber() && xyz.Get(2).IsNumber()) {
+        const glm::dvec3 tip(xyz.Get(0).GetNumberAsDouble(), xyz.Get(1).GetNumberAsDouble(), xyz.Get(2).GetNumberAsDouble());
+        if (std::isfinite(tip.x + tip.y + tip.z)) tree.end_sites[n] = tip;  // else ignored, like any foreign extra
+      }
+    }
     for (int child : model.nodes[n].children) {
       if (child < 0 || child >= nodes) {
         return MakeError(ErrorKind::kInput, fmt::format("node {}: child {} does not exist", n, child));

@@ -210,6 +210,28 @@ TEST(Gltf, RoundTripOfAGenericSkeletonWithZeroLengthBones) {
   ExpectSamePositions(take, *back, 1e-4);
 }
 
+TEST(Gltf, EndSitesSurviveInTheNodesExtras) {
+  // glTF has no End Site; ours ride in the leaf nodes' extras, so BVH -> glTF -> BVH keeps the head top
+  // and the toes, in length and direction (the BVH writer's fallback is a quarter of the incoming bone).
+  Take take;
+  take.skeleton = GenericSkeleton();
+  take.animation = SmoothRandomAnimation(take.skeleton, 5, 3);
+  int with_end_sites = 0;
+  for (const auto& e : take.skeleton.end_sites_m) with_end_sites += e.has_value();
+  ASSERT_GE(with_end_sites, 3);
+  for (bool binary : {true, false}) {
+    Expected<Take> back = ReadBack(Written(take, binary));
+    ASSERT_TRUE(back) << back.error().message;
+    ASSERT_EQ(back->skeleton.end_sites_m.size(), take.skeleton.end_sites_m.size());
+    for (size_t j = 0; j < take.skeleton.end_sites_m.size(); ++j) {
+      ASSERT_EQ(back->skeleton.end_sites_m[j].has_value(), take.skeleton.end_sites_m[j].has_value()) << j;
+      if (take.skeleton.end_sites_m[j]) {
+        EXPECT_LT(glm::length(*back->skeleton.end_sites_m[j] - *take.skeleton.end_sites_m[j]), 1e-6f) << j;
+      }
+    }
+  }
+}
+
 TEST(Gltf, RoundTripOfAnimatedTranslations) {
   const Take take = TranslatingTake();
   const std::string glb = Written(take, true);

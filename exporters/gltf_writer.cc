@@ -19,6 +19,7 @@
 
 #include "exporters/body_mesh.h"
 #include "exporters/gltf.h"
+#include "exporters/node_tree_internal.h"
 
 namespace vid2rig {
 namespace {
@@ -126,6 +127,14 @@ void AddJointNodes(const Skeleton& skeleton, const std::vector<glm::quat>& world
     const glm::quat node_from_parent = parent < 0 ? glm::quat(1, 0, 0, 0) : glm::inverse(world_from_node[parent]);
     node.translation = ToDoubles(node_from_parent * skeleton.rest_offsets_m[j]);
     node.rotation = ToDoubles(glm::normalize(node_from_parent * world_from_node[j]));
+    if (skeleton.end_sites_m[j]) {
+      // glTF has no End Site: kept in the node's extras, in its own frame, so that reading the file back
+      // (ReadGltf) gives the BVH its head top and toes again. Viewers ignore extras.
+      const glm::vec3 end_site_in_node = glm::inverse(world_from_node[j]) * *skeleton.end_sites_m[j];
+      tinygltf::Value::Array xyz;
+      for (int axis = 0; axis < 3; ++axis) xyz.emplace_back(static_cast<double>(end_site_in_node[axis]));
+      node.extras = tinygltf::Value(tinygltf::Value::Object{{std::string(node_tree::kEndSiteProperty), tinygltf::Value(xyz)}});
+    }
     model->nodes.push_back(std::move(node));
   }
 }

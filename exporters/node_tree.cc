@@ -337,7 +337,17 @@ Expected<Take> BuildTake(const NodeTree& tree, std::span<const int> order, std::
   for (int j = 0; j < joints; ++j) {
     const int p = skeleton.parents[j];
     skeleton.rest_offsets_m.push_back(glm::vec3(p < 0 ? rest_position_m[j] : rest_position_m[j] - rest_position_m[p]));
-    skeleton.end_sites_m.push_back(std::nullopt);
+    // The tip through the node's rest world matrix, as an offset from the joint (whose rest frame is the
+    // world's axes): so a file's armature scale and axes apply to it as to the joints.
+    std::optional<glm::vec3> end_site;
+    const int n = order[j];
+    if (n >= 0 && static_cast<size_t>(n) < tree.end_sites.size() && tree.end_sites[n]) {
+      const glm::dvec3 tip_m = metres_per_unit * glm::dvec3(world[n] * glm::dvec4(*tree.end_sites[n], 1.0));
+      if (const glm::dvec3 offset_m = tip_m - rest_position_m[j]; std::isfinite(glm::length(offset_m))) {
+        end_site = glm::vec3(offset_m);
+      }
+    }
+    skeleton.end_sites_m.push_back(end_site);
   }
 
   Animation& animation = take.animation;

@@ -28,6 +28,10 @@ inline constexpr int kMaxFrames = 1'000'000;
 inline constexpr size_t kMaxSamples = 50'000'000;  // frames x nodes evaluated; bounds work on hostile files
 inline constexpr double kDefaultFps = 30.0;
 inline constexpr size_t kMaxJoints = 32767;  // joint indices are int16
+// Where our files keep a joint's End Site, which neither glTF nor FBX has a field for: [x, y, z] in the
+// joint node's frame, file units. The glTF writer puts it in the node's extras; Blender keeps it as a bone
+// property and writes it into the FBX, where Assimp gives it as node metadata.
+inline constexpr std::string_view kEndSiteProperty = "vid2rig_end_site";
 
 // The NTSC rate (24000/1001, 30000/1001, 60000/1001, 120000/1001) within 0.02 % of `fps`, else `fps`.
 double SnapNtsc(double fps);
@@ -38,6 +42,9 @@ struct NodeTree {
   std::vector<int> parent;  // -1 for a top node
   std::vector<std::vector<int>> children;
   std::vector<std::string> names;  // may be empty or repeated: JointNames makes them unique
+  // A limb's tip (BVH's End Site) where the file gives one: a point in the node's own frame at rest, in
+  // file units. Empty, or one entry per node.
+  std::vector<std::optional<glm::dvec3>> end_sites;
   int Size() const { return static_cast<int>(parent.size()); }
 };
 

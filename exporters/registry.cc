@@ -49,11 +49,11 @@ std::span<const ImporterEntry> Importers() {
 
 namespace {
 
+// ".EXT" or "EXT" as ".ext".
 std::string NormalizedExtension(std::string_view extension) {
   std::string e(extension);
   if (e.empty() || e[0] != '.') e.insert(e.begin(), '.');
-  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return std::tolower(c); });
-  return e;
+  return LowerCaseExtension(std::filesystem::path("x" + e));
 }
 
 template <typename Entry>
@@ -65,6 +65,12 @@ const Entry* FindBy(std::span<const Entry> table, std::string_view Entry::*field
 }
 
 }  // namespace
+
+std::string LowerCaseExtension(const std::filesystem::path& path) {
+  std::string extension = path.extension().string();
+  std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return std::tolower(c); });
+  return extension;
+}
 
 const ExporterEntry* FindExporter(std::string_view id) { return FindBy(Exporters(), &ExporterEntry::id, id); }
 

@@ -42,6 +42,9 @@ struct ImporterEntry {
 std::span<const ExporterEntry> Exporters();
 std::span<const ImporterEntry> Importers();
 
+// A path's extension in lower case, with its dot (".bvh"; "" for none): how every command compares them.
+std::string LowerCaseExtension(const std::filesystem::path& path);
+
 // Lookups; nullptr when nothing matches. Extensions match case-insensitively, with or without the dot.
 const ExporterEntry* FindExporter(std::string_view id);
 const ExporterEntry* FindExporterByExtension(std::string_view extension);

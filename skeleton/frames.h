@@ -10,8 +10,12 @@ namespace vid2rig {
 // `primary` and `secondary`, on its side. Returns false when the two are (nearly) parallel.
 bool FrameFromAxes(glm::vec3 primary, glm::vec3 secondary, glm::mat3* frame);
 
+// A spine shorter than this share of the hip or shoulder width is degenerate for TorsoFrame.
+inline constexpr float kMinSpineShare = 1e-3f;
+
 // world_from_torso of the body model's abdomen or chest: columns (X: the hip or shoulder line from
-// right to left, Y: up the spine, Z: forward). At rest it is the identity. Returns false when degenerate.
+// right to left, Y: up the spine, Z: forward). At rest it is the identity. Returns false when degenerate:
+// parallel axes, or a spine under kMinSpineShare of the width.
 bool TorsoFrame(glm::vec3 spine_up, glm::vec3 right_to_left, glm::mat3* world_from_torso);
 
 }  // namespace vid2rig

@@ -37,6 +37,12 @@ glm::quat AlignAxes(glm::vec3 rest_primary, glm::vec3 rest_secondary, glm::vec3 
   return glm::normalize(glm::quat_cast(posed * glm::transpose(rest)));
 }
 
+// A spine vector, or zero where it is too short to have a direction of its own (TorsoFrame's rule): the
+// same joints read from BVH (exactly on one point) and from FBX (1e-6 m apart) must solve alike.
+glm::vec3 Spine(glm::vec3 up, glm::vec3 across) {
+  return glm::length(up) > kMinSpineShare * glm::length(across) ? up : glm::vec3(0);
+}
+
 // The shortest-arc rotation taking direction `from` onto `to` (both non-zero).
 glm::quat Swing(glm::vec3 from, glm::vec3 to) {
   if (!(glm::length(from) > 1e-9f) || !(glm::length(to) > 1e-9f)) return glm::identity<glm::quat>();
@@ -103,11 +109,12 @@ Status PositionsToRotationsJob::Run() const {
     const glm::quat previous_chest = world_from_joint[kChest];
     // Torso: spine direction plus the line through the hips (abdomen) or shoulders (chest).
     world_from_joint[kAbdomen] =
-        AlignAxes(rest[kChest] - rest[kAbdomen], rest[kLeftHip] - rest[kRightHip], p[kChest] - p[kAbdomen],
-                  p[kLeftHip] - p[kRightHip], previous_abdomen);
+        AlignAxes(rest[kChest] - rest[kAbdomen], rest[kLeftHip] - rest[kRightHip],
+                  Spine(p[kChest] - p[kAbdomen], p[kLeftHip] - p[kRightHip]), p[kLeftHip] - p[kRightHip], previous_abdomen);
     world_from_joint[kChest] =
-        AlignAxes(rest[kNeck] - rest[kChest], rest[kLeftShoulder] - rest[kRightShoulder], p[kNeck] - p[kChest],
-                  p[kLeftShoulder] - p[kRightShoulder], previous_chest);
+        AlignAxes(rest[kNeck] - rest[kChest], rest[kLeftShoulder] - rest[kRightShoulder],
+                  Spine(p[kNeck] - p[kChest], p[kLeftShoulder] - p[kRightShoulder]), p[kLeftShoulder] - p[kRightShoulder],
+                  previous_chest);
     // Neck: the least rotation from the chest that points the head where it is; no twist is observable.
     {
       const glm::vec3 head_in_chest = glm::inverse(world_from_joint[kChest]) * (p[kHead] - p[kNeck]);

@@ -33,6 +33,30 @@ TEST(PositionsToRotations, ForwardKinematicsGivesThePositionsBack) {
   EXPECT_LT(worst, 1e-4);
 }
 
+// A rig whose neck joint sits on its chest (CMU's Neck on Spine1) has no spine direction there. Read from
+// BVH the two are one point; read from FBX they are float noise apart. Both must give one figure: the
+// noise once turned the chest at random and put the arms 0.4 m off.
+TEST(PositionsToRotations, ANeckOnTheChestSolvesAlikeExactOrWithFloatNoise) {
+  const Take truth = testing::SmoothRandomBodyTake(40, 0.6, 4);
+  std::vector<glm::vec3> exact = AllJointPositions(truth.skeleton, truth.animation);
+  std::vector<glm::vec3> noisy = exact;
+  for (int f = 0; f < 40; ++f) {
+    glm::vec3* e = &exact[static_cast<size_t>(f) * kJointCount];
+    glm::vec3* n = &noisy[static_cast<size_t>(f) * kJointCount];
+    e[kNeck] = e[kChest];
+    n[kNeck] = n[kChest] + glm::vec3((f % 3 - 1) * 1e-6f, ((f * 7) % 5 - 2) * 1e-6f, ((f * 3) % 4 - 1.5f) * 1e-6f);
+  }
+  const Skeleton fitted_exact = FitSkeleton(exact, 1.75), fitted_noisy = FitSkeleton(noisy, 1.75);
+  for (int j = 0; j < kJointCount; ++j) {
+    EXPECT_LT(glm::distance(fitted_exact.rest_offsets_m[j], fitted_noisy.rest_offsets_m[j]), 1e-4f) << j;
+  }
+  const auto a = AllJointPositions(fitted_exact, Solve(fitted_exact, exact));
+  const auto b = AllJointPositions(fitted_noisy, Solve(fitted_noisy, noisy));
+  double worst = 0;
+  for (size_t i = 0; i < a.size(); ++i) worst = std::max(worst, double(glm::distance(a[i], b[i])));
+  EXPECT_LT(worst, 1e-3);
+}
+
 // Left arm: the shoulder swings the arm forward and the elbow flexes; the solver must put all of the
 // bend in the elbow's hinge axis (local -Y for the left elbow), with no twist at the elbow.
 TEST(PositionsToRotations, ElbowsAndKneesBendAboutTheirHinge) {

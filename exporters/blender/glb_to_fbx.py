@@ -125,6 +125,9 @@ def export_fbx(path):
         axis_up="Y",
         use_mesh_modifiers=False,
         add_leaf_bones=False,
+        # The glTF importer keeps our nodes' extras as bone properties: vid2rig_end_site, the End Site that
+        # neither glTF nor FBX has a field for, travels on to the FBX this way (Assimp reads it back).
+        use_custom_props=True,
         primary_bone_axis="Y",
         secondary_bone_axis="X",
         bake_anim=True,

@@ -522,6 +522,8 @@ def cli_refusals(ctx):
     with open(ctx.out("not-a-video.mp4"), "w") as f:
         f.write("this is text\n")
     open(ctx.out("empty.bvh"), "w").close()
+    shutil.copy(bvh, ctx.out("take.bvh.bak"))  # FFmpeg's tty demuxer would play it as a video of its text
+    os.mkfifo(ctx.out("pipe.mp4"))  # without --live it would wait for a second writer for ever
     precious = ctx.out("precious.bvh")
     with open(precious, "w") as f:
         f.write("precious\n")
@@ -541,6 +543,8 @@ def cli_refusals(ctx):
         ("an output option no output reads", [bvh, "-o", ctx.out("a.bvh"), "--no-mesh"], 2),
         ("a mocap file as a URL", ["https://example.org/walk.bvh", "-o", ctx.out("a.bvh")], 2),
         ("an image sequence with no images", [ctx.out("frames/%04d.png"), "-o", ctx.out("a.bvh")], 3),
+        ("a mocap file with a video's extension", [ctx.out("take.bvh.bak"), "-o", precious], 3),
+        ("a pipe without --live", [ctx.out("pipe.mp4"), "-o", precious], 2),
     ]
     # synth: the video, truth and plate are all written or none is.
     precious_video = ctx.out("precious.mp4")
@@ -575,6 +579,10 @@ def cli_refusals(ctx):
     for path in (precious, precious_video):
         if open(path).read() != "precious\n":
             ctx.fail(f"a failed command destroyed the existing {os.path.basename(path)}")
+    # eval scores the frames both have, and says so when the counts differ.
+    result = ctx.run([ctx.vid2rig, "eval", "--truth", ctx.out("one.truth.json"), bvh], check=False)
+    if result.returncode != 0 or "only the first 1 are scored" not in result.stderr:
+        ctx.fail(f"eval of a longer result: exit {result.returncode}, no warning", result.stderr.splitlines()[-3:])
 
 
 def truncated_video(ctx):
