@@ -64,11 +64,12 @@ Expected<std::vector<ExportTarget>> PlanOutputs(const ConvertOptions& options) {
 // Anything that is not a mocap format we read goes to the video pipeline (FFmpeg decodes the rest).
 bool IsMocapPath(const fs::path& path) { return FindImporterByExtension(path.extension().string()) != nullptr; }
 
-Expected<Take> ReadMocap(const ConvertOptions& options) {
+// `note`: what was guessed about the file's units and axes (ImportFile), for the user.
+Expected<Take> ReadMocap(const ConvertOptions& options, std::string* note) {
   ImportOptions import_options;
   import_options.metres_per_unit = options.metres_per_unit;
   import_options.fix_up_axis = options.fix_up_axis;
-  Expected<Take> take = ImportFile(options.input, import_options);
+  Expected<Take> take = ImportFile(options.input, import_options, note);
   if (take && options.to_body_model) {
     take = RetargetToBodyModel(*take);
     if (!take) return std::unexpected(WithContext(take.error(), options.input + ": "));
@@ -241,7 +242,8 @@ Status RunConvert(const ConvertOptions& options) {
   if (auto status = options.Check(); !status) return status;
   Expected<std::vector<ExportTarget>> plan = PlanOutputs(options);
   if (!plan) return std::unexpected(plan.error());
-  Expected<Take> take = IsMocapPath(options.input) ? ReadMocap(options) : ReadVideo(options);
+  std::string note;
+  Expected<Take> take = IsMocapPath(options.input) ? ReadMocap(options, &note) : ReadVideo(options);
   if (!take) return std::unexpected(take.error());
   if (options.fps > 0) take->animation.fps = options.fps;
   if (take->subject_height_m <= 0) take->subject_height_m = options.subject_height_m;
@@ -252,7 +254,10 @@ Status RunConvert(const ConvertOptions& options) {
   export_options.body_mesh = options.body_mesh;
   export_options.blender_path = options.blender_path;
   // All outputs or none: a failed FBX export must not leave the run's BVH over the user's old one.
-  return ExportFiles(*plan, *take, export_options);
+  if (auto status = ExportFiles(*plan, *take, export_options); !status) return status;
+  // After the outputs, so that a failed run says one line.
+  if (!note.empty()) std::fprintf(stderr, "vid2rig: note: %s: %s\n", options.input.c_str(), note.c_str());
+  return {};
 }
 
 void AddConvertCommand(CLI::App& app, int* exit_code) {

@@ -154,7 +154,8 @@ Status RunSynth(SynthCommandOptions& command) {
                                   ? fs::path(video_path).replace_extension(".truth.json")
                                   : fs::path(command.truth_path);
 
-  Expected<Take> mocap = ImportFile(command.mocap_path, ImportOptions{});
+  std::string note;
+  Expected<Take> mocap = ImportFile(command.mocap_path, ImportOptions{}, &note);
   if (!mocap) return std::unexpected(mocap.error());
   if (options.skip_frames < 0) options.skip_frames = LeadingReferenceFrames(*mocap);  // to report it
   Expected<Take> take = MakeSynthTake(*mocap, options);
@@ -185,6 +186,8 @@ Status RunSynth(SynthCommandOptions& command) {
     }
   });
   if (!written) return written;
+  // After the outputs, so that a failed run says one line.
+  if (!note.empty()) std::fprintf(stderr, "vid2rig: note: %s: %s\n", command.mocap_path.c_str(), note.c_str());
   std::printf("%s: %zu frames %dx%d at %g fps (%d start, %d blend, mocap frames skipped: %d); truth %s\n",
               video_path.string().c_str(), frames, options.width_px, options.height_px, options.fps,
               options.hold_frames, options.blend_frames, options.skip_frames, truth_path.string().c_str());

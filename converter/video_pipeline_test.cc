@@ -4,6 +4,9 @@
 // knees and elbows.
 #include "converter/video_pipeline.h"
 
+#include <atomic>
+#include <cerrno>
+#include <chrono>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
@@ -321,22 +324,35 @@ TEST(VideoPipelineErrors, ALiveStreamWithNoDecodableFrameIsAnInputError) {
   const std::filesystem::path fifo = folder / "walk.mp4";
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   const std::filesystem::path sample = std::filesystem::path(VID2RIG_SOURCE_DIR) / "samples" / "walk.mp4";
-  // The writer end: the whole file, or as much as the reader takes before it closes the pipe.
+  std::ifstream in(sample, std::ios::binary);
+  const std::string bytes{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  // What the test is about: the index (moov) after the frames (mdat). A sample re-encoded with faststart
+  // would decode from a pipe, and this test would then say so here rather than fail below.
+  ASSERT_LT(bytes.find("mdat"), bytes.find("moov")) << "samples/walk.mp4 now has its index first";
+  // The writer end: opens without blocking (retrying while no reader is there), so it can always be told to
+  // stop; then writes what the reader takes before it closes the pipe.
   const auto previous = std::signal(SIGPIPE, SIG_IGN);
+  std::atomic<bool> stop{false};
   std::thread writer([&] {
-    std::ifstream in(sample, std::ios::binary);
-    std::ofstream out(fifo, std::ios::binary);
-    out << in.rdbuf();
+    int fd = -1;
+    while (!stop && (fd = ::open(fifo.c_str(), O_WRONLY | O_NONBLOCK)) < 0 && errno == ENXIO) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    if (fd < 0) return;
+    ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) & ~O_NONBLOCK);
+    for (size_t at = 0; at < bytes.size();) {
+      const ssize_t n = ::write(fd, bytes.data() + at, bytes.size() - at);
+      if (n <= 0) break;  // EPIPE: the reader has gone
+      at += static_cast<size_t>(n);
+    }
+    ::close(fd);
   });
   VideoConvertOptions options;
   options.input = fifo.string();
   options.video.live = true;
   VideoConvertReport report;
   const auto result = ConvertVideo(options, &report);
-  // Unblock a writer still waiting to open (the reader failed before opening the pipe), then join it.
-  // Non-blocking, so that it does not wait in turn when the writer is done already.
-  const int unblock = ::open(fifo.c_str(), O_RDONLY | O_NONBLOCK);
-  if (unblock >= 0) ::close(unblock);
+  stop = true;
   writer.join();
   std::signal(SIGPIPE, previous);
   ASSERT_FALSE(result);

@@ -65,7 +65,7 @@ bool LooksLikeText(const std::string& path, std::string* start) {
   in.read(head.data(), static_cast<std::streamsize>(head.size()));
   head.resize(static_cast<size_t>(in.gcount()));
   *start = head;
-  if (head.empty()) return false;
+  if (head.empty() || head.starts_with("YUV4MPEG2")) return false;  // a raw .y4m: text header, any pixels
   return std::all_of(head.begin(), head.end(), [](char c) {  // printable ASCII and whitespace
     const auto b = static_cast<unsigned char>(c);
     return b == '\t' || b == '\n' || b == '\r' || b == '\f' || (b >= 0x20 && b < 0x7F);

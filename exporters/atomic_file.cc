@@ -9,6 +9,7 @@
 
 #include <fcntl.h>
 #include <fmt/format.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "exporters/signal_cleanup.h"
@@ -40,13 +41,17 @@ fs::path Beside(const fs::path& path, const char* tag) {
 }
 
 // Where a write to `path` lands: a symlink's final target (written through, as cp and editors do, so the
-// link stays a link and its target gets the new contents), else `path` itself.
-fs::path WrittenPath(const fs::path& path) {
+// link stays a link and its target gets the new contents), else `path` itself. A loop of links is an error.
+Expected<fs::path> WrittenPath(const fs::path& path) {
+  constexpr int kMaxHops = 40;  // Linux's own limit (ELOOP)
   std::error_code ec;
   fs::path p = path;
-  for (int hops = 0; hops < 40 && fs::is_symlink(p, ec); ++hops) {
+  for (int hops = 0; fs::is_symlink(p, ec); ++hops) {
     const fs::path next = fs::read_symlink(p, ec);
-    if (ec) return path;
+    if (ec || hops == kMaxHops) {
+      return MakeError(ErrorKind::kOutput, fmt::format("cannot write {}: its symlinks do not end in a file",
+                                                       path.string()));
+    }
     p = next.is_absolute() ? next : p.parent_path() / next;
   }
   return p;
@@ -83,8 +88,12 @@ bool SameFile(const fs::path& a, const fs::path& b) {
 Status WriteAtomically(std::span<const fs::path> paths,
                        const std::function<Status(std::span<const fs::path> temporaries)>& write) {
   std::error_code ec;
+  std::vector<fs::path> targets;
   for (size_t i = 0; i < paths.size(); ++i) {
-    if (auto status = CheckTarget(paths[i]); !status) return status;
+    Expected<fs::path> target = WrittenPath(paths[i]);
+    if (!target) return std::unexpected(target.error());
+    targets.push_back(*target);
+    if (auto status = CheckTarget(targets[i]); !status) return status;
     for (size_t k = 0; k < i; ++k) {
       if (SameFile(paths[i], paths[k])) {
         return MakeError(ErrorKind::kUsage, fmt::format("{} is given as two different outputs", paths[i].string()));
@@ -94,12 +103,21 @@ Status WriteAtomically(std::span<const fs::path> paths,
   // Declared before `pending`, so that signals stay held until its paths are released: a signal held back
   // during the commit must not then remove a backup kept as the only copy of an old file.
   std::optional<SignalsHeld> held;
-  std::vector<fs::path> targets, temporaries;
+  std::vector<fs::path> temporaries;
   RemovedOnSignal pending;  // a Ctrl-C from here on removes them
-  for (const fs::path& path : paths) {
-    targets.push_back(WrittenPath(path));
-    temporaries.push_back(Beside(targets.back(), "tmp"));
+  for (const fs::path& target : targets) {
+    temporaries.push_back(Beside(target, "tmp"));
     pending.Add(temporaries.back());
+    // A replaced file keeps its permissions, the temporary too while it is written (a private 0600 take is
+    // never readable by others, even half-written): made here with them, and the writer truncates it.
+    const fs::file_status old = fs::status(target, ec);
+    if (!ec && fs::is_regular_file(old)) {
+      const int fd = open(temporaries.back().c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+      if (fd >= 0) {
+        fchmod(fd, static_cast<mode_t>(old.permissions()) & 07777);
+        close(fd);
+      }
+    }
   }
   const auto remove_all = [&](const std::vector<fs::path>& files) {
     for (const fs::path& file : files) fs::remove(file, ec);
@@ -123,7 +141,7 @@ Status WriteAtomically(std::span<const fs::path> paths,
   for (size_t i = 0; i < paths.size() && status; ++i) {
     existed[i] = fs::exists(targets[i], ec);
     if (existed[i]) {
-      // The new file keeps the old one's permissions (a private 0600 take stays private).
+      // Again, for a writer that replaced the temporary rather than writing into it.
       fs::permissions(temporaries[i], fs::status(targets[i], ec).permissions(), ec);
       backups[i] = Beside(targets[i], "old");
       pending.Add(backups[i]);

@@ -63,7 +63,12 @@ TEST(WriteAtomically, ASymlinkIsWrittenThroughAndPermissionsAreKept) {
   ASSERT_TRUE(WriteText(target, "old"));
   fs::permissions(target, fs::perms::owner_read | fs::perms::owner_write);  // 0600: a private take
   fs::create_symlink(fs::path("takes") / "take_003.bvh", link);  // relative, as `ln -s` makes them
-  ASSERT_TRUE(WriteAtomically(link, [](const fs::path& temporary) { return WriteText(temporary, "new"); }));
+  ASSERT_TRUE(WriteAtomically(link, [&](const fs::path& temporary) {
+    // Private while it is written, too.
+    EXPECT_EQ(fs::status(temporary).permissions(), fs::perms::owner_read | fs::perms::owner_write);
+    EXPECT_EQ(temporary.parent_path(), target.parent_path());  // beside the target, for an atomic rename
+    return WriteText(temporary, "new");
+  }));
   EXPECT_TRUE(fs::is_symlink(link));
   EXPECT_EQ(testing::ReadText(target), "new");
   EXPECT_EQ(fs::status(target).permissions(), fs::perms::owner_read | fs::perms::owner_write);
@@ -76,6 +81,28 @@ TEST(WriteAtomically, ASymlinkIsWrittenThroughAndPermissionsAreKept) {
   ASSERT_TRUE(WriteAtomically(dangling, [](const fs::path& temporary) { return WriteText(temporary, "next"); }));
   EXPECT_TRUE(fs::is_symlink(dangling));
   EXPECT_EQ(testing::ReadText(folder / "takes" / "take_004.bvh"), "next");
+
+  // A loop of links is no file to write: refused before writing, and nothing is left.
+  fs::create_symlink("loop_b.bvh", folder / "loop_a.bvh");
+  fs::create_symlink("loop_a.bvh", folder / "loop_b.bvh");
+  bool called = false;
+  const Status loop = WriteAtomically(folder / "loop_a.bvh", [&](const fs::path&) {
+    called = true;
+    return Status{};
+  });
+  ASSERT_FALSE(loop);
+  EXPECT_EQ(loop.error().kind, ErrorKind::kOutput);
+  EXPECT_NE(loop.error().message.find("symlinks do not end in a file"), std::string::npos) << loop.error().message;
+  EXPECT_FALSE(called);
+  // A link into a folder that is not there: the folder named, before writing.
+  fs::create_symlink(fs::path("gone") / "x.bvh", folder / "gone.bvh");
+  const Status gone = WriteAtomically(folder / "gone.bvh", [&](const fs::path&) {
+    called = true;
+    return Status{};
+  });
+  ASSERT_FALSE(gone);
+  EXPECT_NE(gone.error().message.find("does not exist"), std::string::npos) << gone.error().message;
+  EXPECT_FALSE(called);
 
   // A group-writable file stays so.
   const fs::path shared = folder / "shared.bvh";

@@ -1,6 +1,8 @@
 // exporters/bvh_validator.cc — structural BVH check that keeps going after a defect, independent of
-// the reader, so a reader bug cannot hide a broken file (and vice versa).
+// the reader, so a reader bug cannot hide a broken file (and vice versa); on a structurally clean file the
+// reader runs last, so that what it refuses (names that are not UTF-8, say) is a defect too.
 #include <cmath>
+#include <sstream>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -204,7 +206,13 @@ std::vector<std::string> ValidateBvh(std::istream& in, const ImportOptions&) {
     const long long frames = CheckMotionHeader(lexer, &defects);
     CheckFrames(lexer, frames, hierarchy.channel_count, &defects);
   }
-  return defects.Finish();
+  std::vector<std::string> lines = defects.Finish();
+  if (lines.empty()) {
+    // Names, offsets and the take itself: what the reader refuses is a defect, as for the other formats.
+    std::istringstream again(text);
+    if (Expected<Take> take = ReadBvh(again, ImportOptions{}); !take) lines.push_back(take.error().message);
+  }
+  return lines;
 }
 
 }  // namespace vid2rig

@@ -55,6 +55,9 @@ FlatNodes Flatten(const aiScene& scene);
 // nodes share.
 Expected<std::vector<int>> SeedJoints(const aiScene& scene, const FlatNodes& flat);
 
+// Per flat node: whether it can be a bone (not the scene root, a Null, a mesh, a camera or a light).
+std::vector<bool> SkeletalNodes(const aiScene& scene, const FlatNodes& flat);
+
 // The take of a loaded scene (ReadFbx after loading; ValidateFbx runs it on the scene it checked, so that
 // what the reader refuses is a defect). Run it on the large stack, as Assimp's own calls.
 Expected<Take> TakeFromScene(const aiScene& scene, const ImportOptions& options);

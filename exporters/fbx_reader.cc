@@ -125,6 +125,20 @@ FlatNodes Flatten(const aiScene& scene) {
   return flat;
 }
 
+std::vector<bool> SkeletalNodes(const aiScene& scene, const FlatNodes& flat) {
+  // Skeletal: not the scene root, a Null object, a mesh, a camera or a light.
+  std::unordered_set<std::string> not_bones;
+  for (unsigned i = 0; i < scene.mNumCameras; ++i) not_bones.insert(scene.mCameras[i]->mName.C_Str());
+  for (unsigned i = 0; i < scene.mNumLights; ++i) not_bones.insert(scene.mLights[i]->mName.C_Str());
+  std::vector<bool> skeletal(flat.nodes.size(), false);
+  for (size_t n = 1; n < flat.nodes.size(); ++n) {
+    bool null = false;
+    if (flat.nodes[n]->mMetaData) flat.nodes[n]->mMetaData->Get("IsNull", null);
+    skeletal[n] = !null && flat.nodes[n]->mNumMeshes == 0 && !not_bones.count(flat.nodes[n]->mName.C_Str());
+  }
+  return skeletal;
+}
+
 Expected<std::vector<int>> SeedJoints(const aiScene& scene, const FlatNodes& flat) {
   std::vector<int> seed;
   std::vector<bool> taken(flat.nodes.size(), false);
@@ -142,17 +156,8 @@ Expected<std::vector<int>> SeedJoints(const aiScene& scene, const FlatNodes& fla
     }
   }
   if (!seed.empty() || scene.mNumAnimations == 0) return seed;
-  // Skeletal: not the scene root, a Null object, a mesh, a camera or a light.
-  std::unordered_set<std::string> not_bones;
-  for (unsigned i = 0; i < scene.mNumCameras; ++i) not_bones.insert(scene.mCameras[i]->mName.C_Str());
-  for (unsigned i = 0; i < scene.mNumLights; ++i) not_bones.insert(scene.mLights[i]->mName.C_Str());
   const size_t nodes = flat.nodes.size();
-  std::vector<bool> skeletal(nodes, false);
-  for (size_t n = 1; n < nodes; ++n) {
-    bool null = false;
-    if (flat.nodes[n]->mMetaData) flat.nodes[n]->mMetaData->Get("IsNull", null);
-    skeletal[n] = !null && flat.nodes[n]->mNumMeshes == 0 && !not_bones.count(flat.nodes[n]->mName.C_Str());
-  }
+  const std::vector<bool> skeletal = SkeletalNodes(scene, flat);
   // Each skeletal node's skeleton: the topmost of its unbroken run of skeletal ancestors (parents come first
   // in the flattening, so one pass). The skeleton with the most keyed nodes is the character's.
   std::vector<int> top(nodes, -1);
@@ -349,11 +354,12 @@ double DeclaredFps(const aiScene& scene) {
 }
 
 // A leaf joint's End Site: the node's vid2rig_end_site property (ours: the glTF extra that Blender keeps as a
-// bone property and writes to the FBX), else its first child that is no joint, has no children and carries
-// no mesh (Mixamo's HeadTop_End, a leaf bone the skin leaves out), at its rest place in the joint's frame. A
-// prop (a mesh) is not a limb's tip.
-void AddEndSites(const fbx_internal::FlatNodes& flat, std::span<const int> order, std::span<const LocalPose> rest,
-                 node_tree::NodeTree* tree) {
+// bone property and writes to the FBX), else its first child that is no joint, has no children and is
+// skeletal (Mixamo's HeadTop_End, a leaf bone the skin leaves out), at its rest place in the joint's frame.
+// A prop, a camera or a locator Null under a hand is not a limb's tip.
+void AddEndSites(const aiScene& scene, const fbx_internal::FlatNodes& flat, std::span<const int> order,
+                 std::span<const LocalPose> rest, node_tree::NodeTree* tree) {
+  const std::vector<bool> skeletal = fbx_internal::SkeletalNodes(scene, flat);
   std::vector<bool> is_joint(tree->Size(), false);
   for (int n : order) {
     if (n >= 0) is_joint[n] = true;
@@ -369,8 +375,9 @@ void AddEndSites(const fbx_internal::FlatNodes& flat, std::span<const int> order
       continue;
     }
     for (int c : children) {
-      if (tree->children[c].empty() && flat.nodes[c - 1]->mNumMeshes == 0) {  // tree node c is flat node c - 1
-        tree->end_sites[n] = glm::dvec3(rest[c].Matrix()[3]);
+      const glm::dvec3 tip(rest[c].Matrix()[3]);
+      if (tree->children[c].empty() && skeletal[c - 1] && glm::length(tip) > 0) {  // tree node c is flat node c - 1
+        tree->end_sites[n] = tip;
         break;
       }
     }
@@ -413,7 +420,7 @@ Expected<Take> fbx_internal::TakeFromScene(const aiScene& scene, const ImportOpt
   for (int n : *file_seed) seed.push_back(n + 1);
   Expected<std::vector<int>> order = node_tree::OrderJoints(tree, seed);
   if (!order) return std::unexpected(order.error());
-  AddEndSites(flat, *order, bind_local->empty() ? rest_local : *bind_local, &tree);
+  AddEndSites(scene, flat, *order, bind_local->empty() ? rest_local : *bind_local, &tree);
 
   Expected<std::vector<Track>> tracks = ReadTracks(scene, flat, 1);
   if (!tracks) return std::unexpected(tracks.error());

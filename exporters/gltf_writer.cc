@@ -127,7 +127,7 @@ void AddJointNodes(const Skeleton& skeleton, const std::vector<glm::quat>& world
     const glm::quat node_from_parent = parent < 0 ? glm::quat(1, 0, 0, 0) : glm::inverse(world_from_node[parent]);
     node.translation = ToDoubles(node_from_parent * skeleton.rest_offsets_m[j]);
     node.rotation = ToDoubles(glm::normalize(node_from_parent * world_from_node[j]));
-    if (skeleton.end_sites_m[j]) {
+    if (skeleton.end_sites_m[j] && node.children.empty()) {  // leaves only, as BVH has them
       // glTF has no End Site: kept in the node's extras, in its own frame, so that reading the file back
       // (ReadGltf) gives the BVH its head top and toes again. Viewers ignore extras.
       const glm::vec3 end_site_in_node = glm::inverse(world_from_node[j]) * *skeleton.end_sites_m[j];

@@ -207,6 +207,12 @@ std::vector<std::string> JointNames(const NodeTree& tree, std::span<const int> o
 
 Status CheckTrack(Track& track, std::string_view where) {
   const size_t components = track.Components();
+  if (track.times.empty()) return MakeError(ErrorKind::kInput, fmt::format("{}: no keys", where));
+  const bool cubic = track.interpolation == Track::Interpolation::kCubic;
+  if (cubic && track.tangents.size() != 2 * track.values.size()) {
+    return MakeError(ErrorKind::kInput, fmt::format("{}: {} tangents for {} keys", where,
+                                                    track.tangents.size() / components, track.times.size()));
+  }
   if (track.values.size() != track.times.size() * components) {
     return MakeError(ErrorKind::kInput, fmt::format("{}: {} values for {} keys", where,
                                                     track.values.size() / components, track.times.size()));
@@ -227,12 +233,15 @@ Status CheckTrack(Track& track, std::string_view where) {
       return MakeError(ErrorKind::kInput, fmt::format("{}: zero rotation at key {}", where, k));
     }
     for (size_t i = 0; i < components; ++i) v[i] = static_cast<float>(v[i] / norm);
+    // The key's tangents scale with it, so that the curve keeps its shape through the unit key.
+    if (cubic) {
+      for (size_t i = 0; i < 2 * components; ++i) {
+        float& tangent = track.tangents[2 * k * components + i];
+        tangent = static_cast<float>(tangent / norm);
+      }
+    }
   }
-  if (track.interpolation != Track::Interpolation::kCubic) return {};
-  if (track.tangents.size() != 2 * track.values.size()) {
-    return MakeError(ErrorKind::kInput, fmt::format("{}: {} tangents for {} keys", where,
-                                                    track.tangents.size() / components, track.times.size()));
-  }
+  if (!cubic) return {};
   for (size_t i = 0; i < track.tangents.size(); ++i) {
     if (!std::isfinite(track.tangents[i])) {
       return MakeError(ErrorKind::kInput, fmt::format("{}: non-finite tangent at key {}", where, i / (2 * components)));
@@ -334,6 +343,8 @@ Expected<Take> BuildTake(const NodeTree& tree, std::span<const int> order, std::
   joint_poses(-1);
   const std::vector<glm::dvec3> rest_position_m = position_m;
   const std::vector<glm::dquat> rest_orientation = orientation;
+  std::vector<bool> leaf(joints, true);  // an End Site tips a limb: leaves only, as in BVH
+  for (int j = 1; j < joints; ++j) leaf[skeleton.parents[j]] = false;
   for (int j = 0; j < joints; ++j) {
     const int p = skeleton.parents[j];
     skeleton.rest_offsets_m.push_back(glm::vec3(p < 0 ? rest_position_m[j] : rest_position_m[j] - rest_position_m[p]));
@@ -341,7 +352,7 @@ Expected<Take> BuildTake(const NodeTree& tree, std::span<const int> order, std::
     // world's axes): so a file's armature scale and axes apply to it as to the joints.
     std::optional<glm::vec3> end_site;
     const int n = order[j];
-    if (n >= 0 && static_cast<size_t>(n) < tree.end_sites.size() && tree.end_sites[n]) {
+    if (leaf[j] && n >= 0 && static_cast<size_t>(n) < tree.end_sites.size() && tree.end_sites[n]) {
       const glm::dvec3 tip_m = metres_per_unit * glm::dvec3(world[n] * glm::dvec4(*tree.end_sites[n], 1.0));
       if (const glm::dvec3 offset_m = tip_m - rest_position_m[j]; std::isfinite(glm::length(offset_m))) {
         end_site = glm::vec3(offset_m);

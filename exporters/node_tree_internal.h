@@ -52,12 +52,13 @@ struct NodeTree {
 // the file kind in the error ("glTF", "FBX").
 Status CheckJointCount(size_t joints, std::string_view format);
 
-// Every node, parents before children (by depth), in linear time; an error when the parents form a cycle.
+// Every node, parents before children (by depth; the depths in linear time, then a sort); an error when the
+// parents form a cycle.
 Expected<std::vector<int>> ParentsFirst(const NodeTree& tree);
 
 // The `seed` nodes closed under "ancestors up to the common root" of each tree, in depth-first order. More
 // than one tree (a forest) gets a synthetic root first, written as -1.
-// Linear in the nodes; an error when the parents form a cycle.
+// ParentsFirst's cost, then linear in the nodes; an error when the parents form a cycle.
 Expected<std::vector<int>> OrderJoints(const NodeTree& tree, std::span<const int> seed);
 
 // Unique names of the ordered joints: the node's own, "node<N>" when it has none, "Root" for the

@@ -46,6 +46,8 @@ TEST(NodeTree, CheckTrackRefusesWhatNoReaderCanSample) {
   EXPECT_TRUE(Says(CheckTrack(zero, "c"), "c: zero rotation at key 1"));
   Track short_values = Rotations({0, 1}, {0, 0, 0, 1});
   EXPECT_TRUE(Says(CheckTrack(short_values, "c"), "c: 1 values for 2 keys"));
+  Track no_keys = Rotations({}, {});  // Sample reads the first key
+  EXPECT_TRUE(Says(CheckTrack(no_keys, "c"), "c: no keys"));
 
   Track translation;
   translation.path = Path::kTranslation;
@@ -119,8 +121,8 @@ TEST(NodeTree, AnUnnamedNodeWhoseDefaultNameIsTakenKeepsItInItsSuffix) {
 }
 
 // A chain this deep is a few MB of glTF; walking every node up to the top (the sum of all depths, 5e11 steps
-// here) never ends, so both walks must be linear.
-TEST(NodeTree, AMillionNodeChainIsOrderedInLinearTime) {
+// here) never ends, so neither walk may do that.
+TEST(NodeTree, AMillionNodeChainIsOrderedWithoutWalkingEveryDepth) {
   constexpr int kNodes = 1'000'000;
   NodeTree chain;
   chain.parent.resize(kNodes);
@@ -173,6 +175,17 @@ TEST(NodeTree, StepAndCubicSplineTracksFollowTheirOwnCurves) {
   for (double t : {0.25, 0.5, 1.5, 2.0, 2.75}) EXPECT_NEAR(cubic.Sample(t).x, t * t * t, 1e-5) << t;
   cubic.tangents.pop_back();
   EXPECT_TRUE(Says(CheckTrack(cubic, "cubic"), "cubic: 5 tangents for 3 keys"));
+
+  // A rotation key written at twice unit length: its tangents are scaled with it, so the curve between
+  // keys is the one the file meant, not a kink.
+  Track doubled = Rotations({0, 1}, {0, 0, 0, 2, 0, 0, 0, 1});
+  doubled.interpolation = Track::Interpolation::kCubic;
+  doubled.tangents = {0, 0, 0.8f, 0, 0, 0, 0.8f, 0, 0, 0, 0.4f, 0, 0, 0, 0.4f, 0};
+  ASSERT_TRUE(CheckTrack(doubled, "doubled"));
+  EXPECT_FLOAT_EQ(doubled.values[3], 1.0f);
+  EXPECT_FLOAT_EQ(doubled.tangents[2], 0.4f);  // the first key's in- and out-tangent halved
+  EXPECT_FLOAT_EQ(doubled.tangents[6], 0.4f);
+  EXPECT_FLOAT_EQ(doubled.tangents[10], 0.4f);  // the second key's, already unit, kept
 
   // A quarter turn about z with zero tangents eases in and out, and is normalised on the way.
   Track turn = Rotations({0, 1}, {0, 0, 0, 1, 0, 0, static_cast<float>(std::sqrt(0.5)), static_cast<float>(std::sqrt(0.5))});
@@ -254,6 +267,16 @@ TEST(NodeTree, TheTakeHasTheWorldPositionsOfTheFile) {
   const glm::vec3 wrist_last = positions[4 * joints + wrist];
   EXPECT_NEAR(glm::distance(wrist_first, glm::vec3(0.55f, 1.0f, 0.0f)), 0.0f, 1e-5f);
   EXPECT_NEAR(glm::distance(wrist_last, glm::vec3(0.0f, 1.0f, -0.55f)), 0.0f, 1e-5f);
+  // The file's End Site is kept on the leaf (through the turn into our axes and the unit), and dropped on
+  // a joint with children, which BVH cannot carry.
+  tree.end_sites.assign(4, std::nullopt);
+  tree.end_sites[3] = glm::dvec3(0, 0, -10);  // 10 cm down the file's z: 0.1 m down our y
+  tree.end_sites[2] = glm::dvec3(1, 1, 1);
+  Expected<Take> with_sites = BuildTake(tree, order, rest, tracks, timing, 0.01, "test");
+  ASSERT_TRUE(with_sites) << with_sites.error().message;
+  ASSERT_TRUE(with_sites->skeleton.end_sites_m[2]);
+  EXPECT_LT(glm::distance(*with_sites->skeleton.end_sites_m[2], glm::vec3(0, -0.1f, 0)), 1e-6f);
+  EXPECT_FALSE(with_sites->skeleton.end_sites_m[1]);
   // Frame 2, half way: slerp puts it at 45°.
   const glm::vec3 wrist_half = positions[2 * joints + wrist];
   EXPECT_NEAR(glm::distance(wrist_half, glm::vec3(0.55f * std::sqrt(0.5f), 1.0f, -0.55f * std::sqrt(0.5f))), 0.0f,

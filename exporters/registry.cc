@@ -124,7 +124,8 @@ Status CheckInputFile(const std::filesystem::path& path) {
   return {};
 }
 
-Expected<Take> ImportFile(const std::filesystem::path& path, const ImportOptions& options) {
+Expected<Take> ImportFile(const std::filesystem::path& path, const ImportOptions& options, std::string* note) {
+  if (note) note->clear();
   namespace fs = std::filesystem;
   const ImporterEntry* importer = FindImporterByExtension(path.extension().string());
   if (!importer) {
@@ -139,7 +140,7 @@ Expected<Take> ImportFile(const std::filesystem::path& path, const ImportOptions
   Expected<Take> take = importer->read(in, local);
   if (!take) return std::unexpected(WithContext(take.error(), path.filename().string() + ": "));
   if (importer->file_units_unknown) {
-    if (auto status = NormalizeUnits(local, &*take); !status) {
+    if (auto status = NormalizeUnits(local, &*take, note); !status) {
       return std::unexpected(WithContext(status.error(), path.filename().string() + ": "));
     }
   }

@@ -70,7 +70,8 @@ Status ExportFile(const ExporterEntry& exporter, const Take& take, const ExportO
 // "cannot be opened for reading", "file is empty"), the same for every command.
 Status CheckInputFile(const std::filesystem::path& path);
 
-// Reads a file by its extension, then brings it to the contract's metres and Y up (NormalizeUnits).
-Expected<Take> ImportFile(const std::filesystem::path& path, const ImportOptions& options);
+// Reads a file by its extension, then brings it to the contract's metres and Y up (NormalizeUnits). `note`,
+// when given, gets what was guessed about a file without units or axes (BVH), for the user; else empty.
+Expected<Take> ImportFile(const std::filesystem::path& path, const ImportOptions& options, std::string* note = nullptr);
 
 }  // namespace vid2rig

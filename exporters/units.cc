@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include <fmt/format.h>
 #include <glm/gtc/constants.hpp>
 
 #include "skeleton/forward_kinematics.h"
@@ -24,11 +25,19 @@ UnitGuess GuessUnits(const Skeleton& skeleton, int up_axis) {
   return {0.001, "millimetres"};
 }
 
-Status NormalizeUnits(const ImportOptions& options, Take* take) {
+Status NormalizeUnits(const ImportOptions& options, Take* take, std::string* note) {
   if (!options.Check()) return MakeError(ErrorKind::kUsage, "metres per unit must be positive");
   const int up_axis = options.fix_up_axis ? GuessUpAxis(take->skeleton) : 1;
-  const double scale = options.metres_per_unit > 0 ? options.metres_per_unit
-                                                   : GuessUnits(take->skeleton, up_axis).metres_per_unit;
+  const UnitGuess guess = GuessUnits(take->skeleton, up_axis);
+  const double scale = options.metres_per_unit > 0 ? options.metres_per_unit : guess.metres_per_unit;
+  if (note) {
+    note->clear();
+    if (options.metres_per_unit <= 0 && guess.metres_per_unit != 1.0) {  // metres: nothing surprising
+      *note = fmt::format("the file states no unit: read as {} (its figure is {:.3g} units tall; --input-scale "
+                          "sets the metres per unit)", guess.name, RestExtentM(take->skeleton)[up_axis]);
+    }
+    if (up_axis == 2) *note += std::string(note->empty() ? "" : "; ") + "Z up, turned to Y up (--keep-up-axis keeps it)";
+  }
   // Z up -> Y up: a -90° turn about X takes +Z to +Y and -Y (the usual Z-up "front") to +Z.
   const glm::quat world_rotation = up_axis == 2 ? glm::angleAxis(-glm::half_pi<float>(), glm::vec3(1, 0, 0))
                                                 : glm::identity<glm::quat>();

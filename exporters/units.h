@@ -1,6 +1,7 @@
 // exporters/units.h — bringing foreign rigs to the contract's metres and Y up.
 #pragma once
 
+#include <string>
 #include <string_view>
 
 #include "exporters/export_options.h"
@@ -21,6 +22,8 @@ struct UnitGuess {
 UnitGuess GuessUnits(const Skeleton& skeleton, int up_axis);
 
 // Scales to metres (options.metres_per_unit, or the guess) and turns Z up to Y up (options.fix_up_axis).
-Status NormalizeUnits(const ImportOptions& options, Take* take);
+// `note`, when given, says what was guessed (empty for metres and Y up): a user whose 95 cm child was read
+// as inches has to be told, to pass --input-scale.
+Status NormalizeUnits(const ImportOptions& options, Take* take, std::string* note = nullptr);
 
 }  // namespace vid2rig

@@ -35,6 +35,25 @@ TEST(Units, NormalizeTurnsZUpCentimetresIntoYUpMetres) {
   for (size_t i = 0; i < a.size(); ++i) EXPECT_LT(glm::distance(a[i], b[i]), 1e-5);
 }
 
+TEST(Units, WhatWasGuessedIsSaid) {
+  Take inches = testing::SmoothRandomBodyTake(1, 0, 1);
+  TransformWorld(glm::angleAxis(glm::half_pi<float>(), glm::vec3(1, 0, 0)), 1 / 0.0254f, &inches);  // Z up
+  std::string note;
+  ASSERT_TRUE(NormalizeUnits({}, &inches, &note));
+  EXPECT_NE(note.find("the file states no unit: read as inches (its figure is "), std::string::npos) << note;
+  EXPECT_NE(note.find("--input-scale"), std::string::npos) << note;
+  EXPECT_NE(note.find("Z up, turned to Y up"), std::string::npos) << note;
+  Take given_unit = inches;
+  ImportOptions given;
+  given.metres_per_unit = 0.0254;
+  given.fix_up_axis = false;
+  ASSERT_TRUE(NormalizeUnits(given, &given_unit, &note));
+  EXPECT_EQ(note, "");  // nothing guessed, nothing said
+  Take metres = testing::SmoothRandomBodyTake(1, 0, 1);
+  ASSERT_TRUE(NormalizeUnits({}, &metres, &note));
+  EXPECT_EQ(note, "");  // a Y-up figure in metres is no surprise
+}
+
 TEST(Units, ExplicitScaleWinsOverTheGuess) {
   Take t = testing::SmoothRandomBodyTake(2, 0.4, 2);
   ImportOptions options;

@@ -86,6 +86,16 @@ TEST(Validator, WhatTheReaderRefusesIsADefect) {
   ASSERT_TRUE(defects);
   EXPECT_EQ(defects->size(), 1u);
   EXPECT_NE(defects->front().find("no frames"), std::string::npos) << defects->front();
+  // A joint name that is not UTF-8: well formed, but no writer could put it in JSON, so the reader refuses it.
+  ASSERT_TRUE(ExportFile(*FindExporter("bvh"), take, {}, bvh_path));
+  text = testing::ReadText(bvh_path);
+  const size_t root = text.find("ROOT ") + 5;
+  text.replace(root, text.find('\n', root) - root, "Hips\xff");
+  testing::WriteText(bvh_path, text);
+  defects = ValidateFile(bvh_path);
+  ASSERT_TRUE(defects);
+  ASSERT_EQ(defects->size(), 1u);
+  EXPECT_NE(defects->front().find("UTF-8"), std::string::npos) << defects->front();
 }
 
 TEST(Validator, TruncatedFilesHaveDefects) {

@@ -19,11 +19,12 @@ bool FrameFromAxes(glm::vec3 primary, glm::vec3 secondary, glm::mat3* frame) {
   return true;
 }
 
+bool HasSpineDirection(glm::vec3 spine_up, glm::vec3 right_to_left) {
+  return glm::length(spine_up) > kMinSpineShare * glm::length(right_to_left);
+}
+
 bool TorsoFrame(glm::vec3 spine_up, glm::vec3 right_to_left, glm::mat3* world_from_torso) {
-  // A spine much shorter than the torso is wide has no direction of its own: two joints on one point (CMU's
-  // Neck sits on Spine1) whose difference is float noise from a file's transforms (1e-6 m) would otherwise
-  // turn the whole frame at random.
-  if (!(glm::length(spine_up) > kMinSpineShare * glm::length(right_to_left))) return false;
+  if (!HasSpineDirection(spine_up, right_to_left)) return false;
   glm::mat3 f;  // columns: spine, lateral, spine x lateral = -forward
   if (!FrameFromAxes(spine_up, right_to_left, &f)) return false;
   *world_from_torso = glm::mat3(f[1], f[0], -f[2]);

@@ -10,8 +10,11 @@ namespace vid2rig {
 // `primary` and `secondary`, on its side. Returns false when the two are (nearly) parallel.
 bool FrameFromAxes(glm::vec3 primary, glm::vec3 secondary, glm::mat3* frame);
 
-// A spine shorter than this share of the hip or shoulder width is degenerate for TorsoFrame.
+// A spine shorter than this share of the hip or shoulder width has no direction of its own: two joints on
+// one point (CMU's Neck sits on Spine1) whose difference is float noise from a file's transforms (1e-6 m)
+// would otherwise turn the torso at random.
 inline constexpr float kMinSpineShare = 1e-3f;
+bool HasSpineDirection(glm::vec3 spine_up, glm::vec3 right_to_left);
 
 // world_from_torso of the body model's abdomen or chest: columns (X: the hip or shoulder line from
 // right to left, Y: up the spine, Z: forward). At rest it is the identity. Returns false when degenerate:

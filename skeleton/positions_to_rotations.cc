@@ -37,11 +37,9 @@ glm::quat AlignAxes(glm::vec3 rest_primary, glm::vec3 rest_secondary, glm::vec3 
   return glm::normalize(glm::quat_cast(posed * glm::transpose(rest)));
 }
 
-// A spine vector, or zero where it is too short to have a direction of its own (TorsoFrame's rule): the
-// same joints read from BVH (exactly on one point) and from FBX (1e-6 m apart) must solve alike.
-glm::vec3 Spine(glm::vec3 up, glm::vec3 across) {
-  return glm::length(up) > kMinSpineShare * glm::length(across) ? up : glm::vec3(0);
-}
+// A spine vector, or zero where it has no direction of its own (HasSpineDirection): the same joints read
+// from BVH (exactly on one point) and from FBX (1e-6 m apart) must solve alike.
+glm::vec3 Spine(glm::vec3 up, glm::vec3 across) { return HasSpineDirection(up, across) ? up : glm::vec3(0); }
 
 // The shortest-arc rotation taking direction `from` onto `to` (both non-zero).
 glm::quat Swing(glm::vec3 from, glm::vec3 to) {

@@ -82,7 +82,8 @@ def import_glb(path):
     apply_numpy_bool_shim()
     # The factory startup scene holds a cube, a camera and a light: start from an empty one.
     bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
-    fps = clip_fps(read_gltf_json(path))
+    gltf = read_gltf_json(path)
+    fps = clip_fps(gltf)
     scale = set_scene_fps(fps) if fps else 1.0
     result = bpy.ops.import_scene.gltf(filepath=path)
     if "FINISHED" not in result:
@@ -92,7 +93,58 @@ def import_glb(path):
     armatures = [o for o in bpy.data.objects if o.type == "ARMATURE"]
     if not armatures:
         raise RuntimeError(f"{path} has no skeleton")
+    end_sites_to_bone_frames(gltf, armatures)
     return armatures
+
+
+END_SITE = "vid2rig_end_site"
+
+
+def node_world_matrices(gltf):
+    """Each glTF node's rest world matrix (its static TRS or matrix, up the parents)."""
+    from mathutils import Matrix, Quaternion, Vector
+    nodes = gltf.get("nodes") or []
+    parent = {c: i for i, n in enumerate(nodes) for c in n.get("children", [])}
+
+    def local(node):
+        if "matrix" in node:
+            m = node["matrix"]
+            return Matrix([m[0:4], m[4:8], m[8:12], m[12:16]]).transposed()  # glTF is column-major
+        t = Vector(node.get("translation", (0, 0, 0)))
+        x, y, z, w = node.get("rotation", (0, 0, 0, 1))
+        s = node.get("scale", (1, 1, 1))
+        return Matrix.Translation(t) @ Quaternion((w, x, y, z)).to_matrix().to_4x4() @ Matrix.Diagonal((*s, 1))
+
+    worlds = []
+    for i in range(len(nodes)):
+        m, n = local(nodes[i]), i
+        while n in parent:
+            n = parent[n]
+            m = local(nodes[n]) @ m
+        worlds.append(m)
+    return worlds
+
+
+def end_sites_to_bone_frames(gltf, armatures):
+    """vid2rig's End Site extra is in the glTF node's frame, which the importer keeps as a bone property
+    (on the bone and its pose bone). Its bone heuristic may turn a bone away from that frame, and the FBX
+    is written in the bone's frame, with the pose bone's properties: re-express each End Site there
+    (through the rest world), so that vid2rig reads it back in place."""
+    from mathutils import Matrix, Vector
+    nodes = gltf.get("nodes") or []
+    index = {n.get("name"): i for i, n in enumerate(nodes)}
+    worlds = node_world_matrices(gltf)
+    y_up_to_z_up = Matrix(((1, 0, 0, 0), (0, 0, -1, 0), (0, 1, 0, 0), (0, 0, 0, 1)))  # the importer's axes
+    for armature in armatures:
+        for bone in armature.data.bones:
+            if END_SITE not in bone or bone.name not in index:
+                continue
+            tip_in_node = Vector(tuple(bone[END_SITE]) + (1.0,))
+            tip_in_world = y_up_to_z_up @ worlds[index[bone.name]] @ tip_in_node
+            bone_in_world = armature.matrix_world @ bone.matrix_local
+            tip_in_bone = list((bone_in_world.inverted() @ tip_in_world).xyz)
+            bone[END_SITE] = tip_in_bone
+            armature.pose.bones[bone.name][END_SITE] = tip_in_bone  # what the FBX exporter writes
 
 
 def key_range(action):

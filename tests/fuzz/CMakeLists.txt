@@ -9,14 +9,14 @@ set(vid2rig_fuzz_data "${PROJECT_SOURCE_DIR}/tests/data/fuzz")
 
 foreach(name IN LISTS vid2rig_fuzz_targets)
   add_executable(fuzz_replay_${name} fuzz_${name}.cc replay_main.cc)
-  target_link_libraries(fuzz_replay_${name} PRIVATE vid2rig::exporters)
+  target_link_libraries(fuzz_replay_${name} PRIVATE vid2rig::exporters fmt::fmt)
   add_test(NAME fuzz_regression_${name}
     COMMAND fuzz_replay_${name} "${vid2rig_fuzz_data}/${name}")
   set_tests_properties(fuzz_regression_${name} PROPERTIES LABELS fuzz TIMEOUT 300)
 
   if(VID2RIG_FUZZ)
     add_executable(fuzz_${name} fuzz_${name}.cc)
-    target_link_libraries(fuzz_${name} PRIVATE vid2rig::exporters)
+    target_link_libraries(fuzz_${name} PRIVATE vid2rig::exporters fmt::fmt)
     target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
   endif()
 endforeach()

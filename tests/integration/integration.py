@@ -176,6 +176,60 @@ def bvh_facts(path):
     return names, frames, 1.0 / frame_time
 
 
+def end_sites(path):
+    """The End Site offsets of a BVH, in file order."""
+    sites, lines = [], open(path).read().split("MOTION")[0].splitlines()
+    for i, line in enumerate(lines):
+        if line.strip() == "End Site":
+            sites.append([float(v) for v in lines[i + 2].split()[1:4]])
+    return sites
+
+
+# A rig whose root branches three ways (legs apart, spine up) with a leaf on each branch: Blender's glTF
+# importer turns such a root's bone (and so its leaves) away from the glTF node frames, which the End Sites
+# that glb_to_fbx.py carries into the FBX have to survive.
+BRANCHING_BVH = """HIERARCHY
+ROOT Hips
+{
+	OFFSET 0 0 0
+	CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+	JOINT LeftLeg
+	{
+		OFFSET 0.2 -0.1 0
+		CHANNELS 3 Zrotation Xrotation Yrotation
+		End Site
+		{
+			OFFSET 0 -0.4 0.05
+		}
+	}
+	JOINT RightLeg
+	{
+		OFFSET -0.2 -0.1 0
+		CHANNELS 3 Zrotation Xrotation Yrotation
+		End Site
+		{
+			OFFSET 0.03 -0.4 0
+		}
+	}
+	JOINT Spine
+	{
+		OFFSET 0 0.3 0
+		CHANNELS 3 Zrotation Xrotation Yrotation
+		End Site
+		{
+			OFFSET 0.1 0.2 -0.1
+		}
+	}
+}
+MOTION
+Frames: 3
+Frame Time: 0.0333333
+0 1 0 0 0 0 0 0 0 0 0 0 0 0 0
+0 1 0 10 0 0 5 0 0 0 5 0 0 0 10
+0 1 0 20 0 0 10 0 0 0 10 0 0 0 20
+"""
+
+
 def joints_file_facts(path):
     with open(path) as f:
         joints = json.load(f)
@@ -289,6 +343,22 @@ def fbx_roundtrip(ctx):
         worst = worst_world_distance(os.path.splitext(path)[0] + ".joints.json", back)
         if worst is None or worst > 1e-3:
             ctx.fail(f"{os.path.basename(path)} read back by vid2rig: joints {worst} m from the joints file written with it")
+    # End Sites (head top, toes, finger tips) ride in the glTF extras and the FBX bone properties: BVH -> FBX
+    # -> BVH gives them back, for CMU's rig and for one whose root branches three ways.
+    branching = ctx.out("branching.bvh")
+    with open(branching, "w") as f:
+        f.write(BRANCHING_BVH)
+    for source in (ctx.mocap("05_01.bvh"), branching):
+        stem = os.path.splitext(os.path.basename(source))[0]
+        direct, via_fbx = ctx.out(stem + ".direct.bvh"), ctx.out(stem + ".sites.fbx")
+        ctx.convert(source, direct)
+        ctx.convert(source, via_fbx)
+        back = ctx.out(stem + ".sites.back.bvh")
+        ctx.convert(via_fbx, back)
+        want, got = end_sites(direct), end_sites(back)
+        worst = max((math.dist(a, b) for a, b in zip(want, got)), default=None)
+        if len(want) != len(got) or worst is None or worst > 1e-4:
+            ctx.fail(f"{stem}: End Sites through FBX: {len(got)} of {len(want)}, worst {worst} m", [want[:3], got[:3]])
     info = ctx.assimp_info(fbx)
     missing = missing_joints(names, info.nodes)
     if missing:
@@ -543,7 +613,7 @@ def cli_refusals(ctx):
         ("an output option no output reads", [bvh, "-o", ctx.out("a.bvh"), "--no-mesh"], 2),
         ("a mocap file as a URL", ["https://example.org/walk.bvh", "-o", ctx.out("a.bvh")], 2),
         ("an image sequence with no images", [ctx.out("frames/%04d.png"), "-o", ctx.out("a.bvh")], 3),
-        ("a mocap file with a video's extension", [ctx.out("take.bvh.bak"), "-o", precious], 3),
+        ("a mocap file with an extension we do not read", [ctx.out("take.bvh.bak"), "-o", precious], 3),
         ("a pipe without --live", [ctx.out("pipe.mp4"), "-o", precious], 2),
     ]
     # synth: the video, truth and plate are all written or none is.
