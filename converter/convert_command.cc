@@ -37,17 +37,22 @@ Expected<std::vector<ExportTarget>> PlanOutputs(const ConvertOptions& options) {
     plan.push_back({exporter, path});
   }
   if (!options.joints_path.empty()) plan.push_back({FindExporter("joints"), fs::path(options.joints_path)});
+  // Checked where each output lands (a symlink's target), before the input is read.
+  std::vector<fs::path> targets;
   for (size_t i = 0; i < plan.size(); ++i) {
+    Expected<fs::path> target = WrittenPath(plan[i].path);
+    if (!target) return std::unexpected(target.error());
+    targets.push_back(*target);
     for (size_t k = 0; k < i; ++k) {
-      if (SameFile(plan[i].path, plan[k].path)) {
+      if (SameFile(targets[i], targets[k])) {
         return MakeError(ErrorKind::kUsage, fmt::format("{} is given as an output twice", plan[i].path.string()));
       }
     }
     std::error_code ec;
-    if (SameFile(plan[i].path, options.input)) {
+    if (SameFile(targets[i], options.input)) {
       return MakeError(ErrorKind::kUsage, fmt::format("{} is both input and output", plan[i].path.string()));
     }
-    const fs::path directory = plan[i].path.has_parent_path() ? plan[i].path.parent_path() : fs::path(".");
+    const fs::path directory = targets[i].has_parent_path() ? targets[i].parent_path() : fs::path(".");
     if (!fs::is_directory(directory, ec)) {
       return MakeError(ErrorKind::kOutput, fmt::format("cannot write {}: folder {} does not exist",
                                                        plan[i].path.string(), directory.string()));

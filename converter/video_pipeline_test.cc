@@ -328,6 +328,7 @@ TEST(VideoPipelineErrors, ALiveStreamWithNoDecodableFrameIsAnInputError) {
   const std::string bytes{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
   // What the test is about: the index (moov) after the frames (mdat). A sample re-encoded with faststart
   // would decode from a pipe, and this test would then say so here rather than fail below.
+  ASSERT_NE(bytes.find("moov"), std::string::npos);
   ASSERT_LT(bytes.find("mdat"), bytes.find("moov")) << "samples/walk.mp4 now has its index first";
   // The writer end: opens without blocking (retrying while no reader is there), so it can always be told to
   // stop; then writes what the reader takes before it closes the pipe.

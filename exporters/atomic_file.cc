@@ -40,8 +40,8 @@ fs::path Beside(const fs::path& path, const char* tag) {
                                  path.extension().string());
 }
 
-// Where a write to `path` lands: a symlink's final target (written through, as cp and editors do, so the
-// link stays a link and its target gets the new contents), else `path` itself. A loop of links is an error.
+}  // namespace
+
 Expected<fs::path> WrittenPath(const fs::path& path) {
   constexpr int kMaxHops = 40;  // Linux's own limit (ELOOP)
   std::error_code ec;
@@ -56,8 +56,6 @@ Expected<fs::path> WrittenPath(const fs::path& path) {
   }
   return p;
 }
-
-}  // namespace
 
 bool CanCreateFilesIn(const fs::path& folder) {
   for (int attempt = 0; attempt < 4; ++attempt) {  // a probe left by a killed run of the same pid: the next name
@@ -95,7 +93,7 @@ Status WriteAtomically(std::span<const fs::path> paths,
     targets.push_back(*target);
     if (auto status = CheckTarget(targets[i]); !status) return status;
     for (size_t k = 0; k < i; ++k) {
-      if (SameFile(paths[i], paths[k])) {
+      if (SameFile(targets[i], targets[k])) {  // two links to one file not written yet, too
         return MakeError(ErrorKind::kUsage, fmt::format("{} is given as two different outputs", paths[i].string()));
       }
     }
@@ -108,13 +106,13 @@ Status WriteAtomically(std::span<const fs::path> paths,
   for (const fs::path& target : targets) {
     temporaries.push_back(Beside(target, "tmp"));
     pending.Add(temporaries.back());
-    // A replaced file keeps its permissions, the temporary too while it is written (a private 0600 take is
-    // never readable by others, even half-written): made here with them, and the writer truncates it.
-    const fs::file_status old = fs::status(target, ec);
-    if (!ec && fs::is_regular_file(old)) {
+    // While it is written the temporary is the owner's alone (a private take is never readable by others,
+    // even half-written); the commit gives it the old file's permissions. Owner-writable, so that the writer
+    // can truncate it even when the old file is read-only (0444).
+    if (fs::is_regular_file(target, ec)) {
       const int fd = open(temporaries.back().c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
       if (fd >= 0) {
-        fchmod(fd, static_cast<mode_t>(old.permissions()) & 07777);
+        fchmod(fd, S_IRUSR | S_IWUSR);  // past the umask, which could only take bits away
         close(fd);
       }
     }

@@ -29,6 +29,11 @@ Status WriteAtomically(std::span<const std::filesystem::path> paths,
 // before a long conversion rather than after it.
 bool CanCreateFilesIn(const std::filesystem::path& folder);
 
+// Where a write to `path` lands: a symlink's final target (written through, as cp and editors do, so the
+// link stays a link and its target gets the new contents), else `path` itself. A loop of links is an error
+// (ErrorKind::kOutput). Callers that check outputs early check this path.
+Expected<std::filesystem::path> WrittenPath(const std::filesystem::path& path);
+
 // Whether two paths name one file: the same file on disk (hard links too) or, for paths that do not exist
 // yet, the same absolute path once ".", ".." and symlinks of existing folders are resolved.
 bool SameFile(const std::filesystem::path& a, const std::filesystem::path& b);

@@ -104,6 +104,30 @@ TEST(WriteAtomically, ASymlinkIsWrittenThroughAndPermissionsAreKept) {
   EXPECT_NE(gone.error().message.find("does not exist"), std::string::npos) << gone.error().message;
   EXPECT_FALSE(called);
 
+  // Two links to one file that is not there yet name one output.
+  fs::create_symlink(fs::path("takes") / "take_005.bvh", folder / "one.bvh");
+  fs::create_symlink(fs::path("takes") / "take_005.bvh", folder / "other.bvh");
+  const std::vector<fs::path> both = {folder / "one.bvh", folder / "other.bvh"};
+  const Status twice = WriteAtomically(both, [&](std::span<const fs::path>) {
+    called = true;
+    return Status{};
+  });
+  ASSERT_FALSE(twice);
+  EXPECT_EQ(twice.error().kind, ErrorKind::kUsage);
+  EXPECT_FALSE(called);
+
+  // A read-only file is replaced like any other (the rename needs the folder's permission, not the file's):
+  // its temporary is the owner's, writable, and the new file read-only again.
+  const fs::path read_only = folder / "read_only.bvh";
+  ASSERT_TRUE(WriteText(read_only, "old"));
+  fs::permissions(read_only, fs::perms::owner_read | fs::perms::group_read | fs::perms::others_read);
+  ASSERT_TRUE(WriteAtomically(read_only, [&](const fs::path& temporary) {
+    EXPECT_EQ(fs::status(temporary).permissions(), fs::perms::owner_read | fs::perms::owner_write);
+    return WriteText(temporary, "new");
+  }));
+  EXPECT_EQ(testing::ReadText(read_only), "new");
+  EXPECT_EQ(fs::status(read_only).permissions(), fs::perms::owner_read | fs::perms::group_read | fs::perms::others_read);
+
   // A group-writable file stays so.
   const fs::path shared = folder / "shared.bvh";
   ASSERT_TRUE(WriteText(shared, "old"));

@@ -199,7 +199,7 @@ void CheckFrames(Lexer& lexer, long long declared_frames, long long channel_coun
 
 std::vector<std::string> ValidateBvh(std::istream& in, const ImportOptions&) {
   Defects defects;
-  const std::string text = bvh_internal::ReadAll(in);
+  std::string text = bvh_internal::ReadAll(in);
   Lexer lexer(text);
   const HierarchySummary hierarchy = CheckHierarchy(lexer, &defects);
   if (hierarchy.found_motion) {
@@ -209,7 +209,7 @@ std::vector<std::string> ValidateBvh(std::istream& in, const ImportOptions&) {
   std::vector<std::string> lines = defects.Finish();
   if (lines.empty()) {
     // Names, offsets and the take itself: what the reader refuses is a defect, as for the other formats.
-    std::istringstream again(text);
+    std::istringstream again(std::move(text));  // the last use: no third copy of a large file
     if (Expected<Take> take = ReadBvh(again, ImportOptions{}); !take) lines.push_back(take.error().message);
   }
   return lines;

@@ -233,7 +233,8 @@ Status CheckTrack(Track& track, std::string_view where) {
       return MakeError(ErrorKind::kInput, fmt::format("{}: zero rotation at key {}", where, k));
     }
     for (size_t i = 0; i < components; ++i) v[i] = static_cast<float>(v[i] / norm);
-    // The key's tangents scale with it, so that the curve keeps its shape through the unit key.
+    // The key's tangents scale with it: the curve keeps its shape through the unit key (exactly where the
+    // neighbouring keys share a length; a file's rotation keys are near unit anyway).
     if (cubic) {
       for (size_t i = 0; i < 2 * components; ++i) {
         float& tangent = track.tangents[2 * k * components + i];

@@ -176,8 +176,7 @@ TEST(NodeTree, StepAndCubicSplineTracksFollowTheirOwnCurves) {
   cubic.tangents.pop_back();
   EXPECT_TRUE(Says(CheckTrack(cubic, "cubic"), "cubic: 5 tangents for 3 keys"));
 
-  // A rotation key written at twice unit length: its tangents are scaled with it, so the curve between
-  // keys is the one the file meant, not a kink.
+  // A rotation key written at twice unit length: its tangents are scaled with it, as the key is.
   Track doubled = Rotations({0, 1}, {0, 0, 0, 2, 0, 0, 0, 1});
   doubled.interpolation = Track::Interpolation::kCubic;
   doubled.tangents = {0, 0, 0.8f, 0, 0, 0, 0.8f, 0, 0, 0, 0.4f, 0, 0, 0, 0.4f, 0};

@@ -33,8 +33,8 @@ Status NormalizeUnits(const ImportOptions& options, Take* take, std::string* not
   if (note) {
     note->clear();
     if (options.metres_per_unit <= 0 && guess.metres_per_unit != 1.0) {  // metres: nothing surprising
-      *note = fmt::format("the file states no unit: read as {} (its figure is {:.3g} units tall; --input-scale "
-                          "sets the metres per unit)", guess.name, RestExtentM(take->skeleton)[up_axis]);
+      *note = fmt::format("the file states no unit: read as {}, since its figure is {:.3g} units tall "
+                          "(--input-scale sets the metres per unit)", guess.name, RestExtentM(take->skeleton)[up_axis]);
     }
     if (up_axis == 2) *note += std::string(note->empty() ? "" : "; ") + "Z up, turned to Y up (--keep-up-axis keeps it)";
   }

@@ -40,7 +40,7 @@ TEST(Units, WhatWasGuessedIsSaid) {
   TransformWorld(glm::angleAxis(glm::half_pi<float>(), glm::vec3(1, 0, 0)), 1 / 0.0254f, &inches);  // Z up
   std::string note;
   ASSERT_TRUE(NormalizeUnits({}, &inches, &note));
-  EXPECT_NE(note.find("the file states no unit: read as inches (its figure is "), std::string::npos) << note;
+  EXPECT_NE(note.find("the file states no unit: read as inches, since its figure is "), std::string::npos) << note;
   EXPECT_NE(note.find("--input-scale"), std::string::npos) << note;
   EXPECT_NE(note.find("Z up, turned to Y up"), std::string::npos) << note;
   Take given_unit = inches;

@@ -132,19 +132,29 @@ def end_sites_to_bone_frames(gltf, armatures):
     (through the rest world), so that vid2rig reads it back in place."""
     from mathutils import Matrix, Vector
     nodes = gltf.get("nodes") or []
-    index = {n.get("name"): i for i, n in enumerate(nodes)}
+    index = {}  # the skin's joints by name, first wins (not the mesh node "Body")
+    for skin in gltf.get("skins") or []:
+        for joint in skin.get("joints", []):
+            index.setdefault(nodes[joint].get("name"), joint)
     worlds = node_world_matrices(gltf)
+    bpy.context.view_layer.update()  # matrix_world as imported
     y_up_to_z_up = Matrix(((1, 0, 0, 0), (0, 0, -1, 0), (0, 1, 0, 0), (0, 0, 0, 1)))  # the importer's axes
     for armature in armatures:
         for bone in armature.data.bones:
-            if END_SITE not in bone or bone.name not in index:
+            if END_SITE not in bone:
+                continue
+            pose_bone = armature.pose.bones[bone.name]
+            if bone.name not in index:  # renamed by Blender (63 bytes, ".001"): not ours to place, so dropped
+                del bone[END_SITE]
+                if END_SITE in pose_bone:
+                    del pose_bone[END_SITE]
                 continue
             tip_in_node = Vector(tuple(bone[END_SITE]) + (1.0,))
             tip_in_world = y_up_to_z_up @ worlds[index[bone.name]] @ tip_in_node
             bone_in_world = armature.matrix_world @ bone.matrix_local
             tip_in_bone = list((bone_in_world.inverted() @ tip_in_world).xyz)
             bone[END_SITE] = tip_in_bone
-            armature.pose.bones[bone.name][END_SITE] = tip_in_bone  # what the FBX exporter writes
+            pose_bone[END_SITE] = tip_in_bone  # what the FBX exporter writes
 
 
 def key_range(action):
